@@ -23,3 +23,7 @@ class ScenarioError(ValueError):
 
 class ExpressionError(ScenarioError):
     """An expression string uses something outside the whitelist."""
+
+
+class BlowUpError(RuntimeError):
+    """A simulation left the finite/bounded region; the message names time, agent, variable."""

@@ -88,9 +88,7 @@ def parse_expression(
             raise ExpressionError(field, f"expected a finite number, got {text!r}")
         return sp.Float(float(text)) if isinstance(text, float) else sp.Integer(text)
     if not isinstance(text, str):
-        raise ExpressionError(
-            field, f"expected an expression string, got {type(text).__name__}"
-        )
+        raise ExpressionError(field, f"expected an expression string, got {type(text).__name__}")
     if len(text) > MAX_LENGTH:
         raise ExpressionError(field, f"expression longer than {MAX_LENGTH} characters")
     source = text.replace("^", "**")

@@ -53,16 +53,12 @@ def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: b
     for key_node, _ in node.value:
         key = loader.construct_object(key_node, deep=deep)
         if key in seen:
-            raise ScenarioError(
-                f"line {key_node.start_mark.line + 1}", f"duplicate key {key!r}"
-            )
+            raise ScenarioError(f"line {key_node.start_mark.line + 1}", f"duplicate key {key!r}")
         seen.add(key)
     return loader.construct_mapping(node, deep=deep)
 
 
-_UniqueKeyLoader.add_constructor(
-    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping
-)
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 # YAML 1.1 reads 1e-3 and 1.0e8 as strings; accept YAML 1.2 floats, as users expect.
 _UniqueKeyLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
@@ -191,11 +187,15 @@ def _faults(raw: object, field: str, n: int, params: dict) -> tuple[FaultWindow,
         end = math.inf if d.get("end") is None else _number(d["end"], f"{f}.end")
         if end < start:
             raise ScenarioError(f"{f}.end", f"expected end >= start ({start:g}), got {end:g}")
-        eff = _number(d.get("effectiveness", 1.0), f"{f}.effectiveness", lo=0.0, lo_open=True, hi=1.0)
+        eff = _number(
+            d.get("effectiveness", 1.0), f"{f}.effectiveness", lo=0.0, lo_open=True, hi=1.0
+        )
         bias_raw = d.get("bias", 0)
         symbols = {"t": t}
         if isinstance(bias_raw, Sequence) and not isinstance(bias_raw, str):
-            bias = parse_vector(bias_raw, field=f"{f}.bias", n=n, symbols=symbols, parameters=params)
+            bias = parse_vector(
+                bias_raw, field=f"{f}.bias", n=n, symbols=symbols, parameters=params
+            )
         else:
             b = parse_expression(bias_raw, field=f"{f}.bias", symbols=symbols, parameters=params)
             bias = (b,) * n
@@ -214,12 +214,18 @@ def _follower(raw: object, field: str, n: int, order: float, params: dict) -> Fo
     ss = state_symbols("s", n)
     symbols = {str(s): s for s in ss} | {"t": t}
     zeros = ["0"] * n
-    delay = parse_expression(d.get("delay", 0), field=f"{field}.delay", symbols={"t": t}, parameters=params)
-    window = parse_expression(d.get("window", 0), field=f"{field}.window", symbols={"t": t}, parameters=params)
+    delay = parse_expression(
+        d.get("delay", 0), field=f"{field}.delay", symbols={"t": t}, parameters=params
+    )
+    window = parse_expression(
+        d.get("window", 0), field=f"{field}.window", symbols={"t": t}, parameters=params
+    )
 
     def vec(key: str, extra: dict | None = None):
         syms = symbols | (extra or {})
-        return parse_vector(d.get(key, zeros), field=f"{field}.{key}", n=n, symbols=syms, parameters=params)
+        return parse_vector(
+            d.get(key, zeros), field=f"{field}.{key}", n=n, symbols=syms, parameters=params
+        )
 
     import sympy as sp
 
@@ -231,20 +237,27 @@ def _follower(raw: object, field: str, n: int, order: float, params: dict) -> Fo
         A=_matrix(d["A"], f"{field}.A", (n, n)),
         g_delayed=g_delayed,
         g_distributed=parse_vector(
-            d.get("g_distributed", zeros), field=f"{field}.g_distributed", n=n,
-            symbols={str(s): s for s in ss}, parameters=params,
+            d.get("g_distributed", zeros),
+            field=f"{field}.g_distributed",
+            n=n,
+            symbols={str(s): s for s in ss},
+            parameters=params,
         ),
         g_unknown=vec("g_unknown"),
         uncertainty=vec("uncertainty"),
         delay=delay,
         window=window,
         initial=_matrix(d["initial"], f"{field}.initial", (n,)),
-        observer_initial=_matrix(d.get("observer_initial", [0.0] * n), f"{field}.observer_initial", (n,)),
+        observer_initial=_matrix(
+            d.get("observer_initial", [0.0] * n), f"{field}.observer_initial", (n,)
+        ),
         faults=_faults(d.get("faults"), f"{field}.faults", n, params),
     )
 
 
-def _topology(raw: object, names: list[str]) -> tuple[tuple[str, str, float], ...]:
+def _topology(
+    raw: object, names: list[str], leaders: list[str]
+) -> tuple[tuple[str, str, float], ...]:
     d = _keys(raw, "topology", {"edges"}, {"edges"})
     edges = d["edges"]
     if not isinstance(edges, Sequence) or isinstance(edges, str):
@@ -257,9 +270,23 @@ def _topology(raw: object, names: list[str]) -> tuple[tuple[str, str, float], ..
             if ed[end] not in names:
                 near = difflib.get_close_matches(str(ed[end]), names, n=1)
                 hint = f"; did you mean {near[0]!r}?" if near else ""
-                raise ScenarioError(f"{f}.{end}", f"unknown node {ed[end]!r}, expected one of {names}{hint}")
+                raise ScenarioError(
+                    f"{f}.{end}", f"unknown node {ed[end]!r}, expected one of {names}{hint}"
+                )
         w = _number(ed.get("weight", 1.0), f"{f}.weight", lo=0.0, lo_open=True)
-        out.append((str(ed["source"]), str(ed["target"]), w))
+        src, tgt = str(ed["source"]), str(ed["target"])
+        if src == tgt:
+            raise ScenarioError(
+                f"{f}.target", f"expected an edge between two agents, got a self-loop on {src!r}"
+            )
+        if tgt in leaders:
+            raise ScenarioError(
+                f"{f}.target",
+                f"expected a follower, got leader {tgt!r} (leaders receive nothing, Assumption 1)",
+            )
+        if any((a, b) == (src, tgt) for a, b, _ in out):
+            raise ScenarioError(f, f"duplicate edge {src} -> {tgt}")
+        out.append((src, tgt, w))
     return tuple(out)
 
 
@@ -267,7 +294,9 @@ def _fuzzy(raw: object, n: int) -> FuzzySpec:
     d = _keys(raw, "fuzzy", {"rule_base", "q", "sets"}, {"sets"})
     rule_base = d.get("rule_base", "paired")
     if rule_base not in RULE_BASES:
-        raise ScenarioError("fuzzy.rule_base", f"expected one of {list(RULE_BASES)}, got {rule_base!r}")
+        raise ScenarioError(
+            "fuzzy.rule_base", f"expected one of {list(RULE_BASES)}, got {rule_base!r}"
+        )
     q = _number(d.get("q", 0.5), "fuzzy.q", lo=0.0, hi=1.0)
     sets = d["sets"]
     if not isinstance(sets, Sequence) or isinstance(sets, str) or len(sets) != n:
@@ -285,8 +314,12 @@ def _fuzzy(raw: object, n: int) -> FuzzySpec:
         row = {k2: [] for k2 in arrays}
         for j, s in enumerate(comp):
             fj = f"{f}[{j}]"
-            sd = _keys(s, fj, {"center", "lower_center", "upper_center", "lower_spread", "upper_spread"},
-                       {"lower_spread", "upper_spread"})
+            sd = _keys(
+                s,
+                fj,
+                {"center", "lower_center", "upper_center", "lower_spread", "upper_spread"},
+                {"lower_spread", "upper_spread"},
+            )
             c = sd.get("center")
             lc = sd.get("lower_center", c)
             uc = sd.get("upper_center", c)
@@ -294,16 +327,25 @@ def _fuzzy(raw: object, n: int) -> FuzzySpec:
                 raise ScenarioError(f"{fj}.center", "required key is missing")
             row["lc"].append(_number(lc, f"{fj}.lower_center"))
             row["uc"].append(_number(uc, f"{fj}.upper_center"))
-            row["ls"].append(_number(sd["lower_spread"], f"{fj}.lower_spread", lo=0.0, lo_open=True))
-            row["us"].append(_number(sd["upper_spread"], f"{fj}.upper_spread", lo=0.0, lo_open=True))
+            row["ls"].append(
+                _number(sd["lower_spread"], f"{fj}.lower_spread", lo=0.0, lo_open=True)
+            )
+            row["us"].append(
+                _number(sd["upper_spread"], f"{fj}.upper_spread", lo=0.0, lo_open=True)
+            )
         for k2 in arrays:
             arrays[k2].append(row[k2])
     if rule_base == "grid" and len({len(c) for c in sets}) != 1:
-        raise ScenarioError("fuzzy.sets", "this implementation needs the same number of sets per component")
+        raise ScenarioError(
+            "fuzzy.sets", "this implementation needs the same number of sets per component"
+        )
     return FuzzySpec(
-        rule_base=rule_base, q=q,
-        lower_centers=frozen_array(arrays["lc"]), lower_spreads=frozen_array(arrays["ls"]),
-        upper_centers=frozen_array(arrays["uc"]), upper_spreads=frozen_array(arrays["us"]),
+        rule_base=rule_base,
+        q=q,
+        lower_centers=frozen_array(arrays["lc"]),
+        lower_spreads=frozen_array(arrays["ls"]),
+        upper_centers=frozen_array(arrays["uc"]),
+        upper_spreads=frozen_array(arrays["us"]),
     )
 
 
@@ -316,7 +358,9 @@ INITIAL_KEYS = {"beta", "mu", "n_hat", "m_hat", "xi"}
 
 def _controller(raw: object, q: int) -> ControllerSpec:
     d = _keys(raw, "controller", CONTROLLER_KEYS, {f"gamma{k}" for k in range(1, 9)})
-    gamma = np.stack([_per_follower(d[f"gamma{k}"], f"controller.gamma{k}", q) for k in range(1, 9)], 1)
+    gamma = np.stack(
+        [_per_follower(d[f"gamma{k}"], f"controller.gamma{k}", q) for k in range(1, 9)], 1
+    )
     kappa = np.stack(
         [_per_follower(d.get(f"kappa{k}", 1.0), f"controller.kappa{k}", q) for k in range(1, 6)], 1
     )
@@ -325,23 +369,35 @@ def _controller(raw: object, q: int) -> ControllerSpec:
         raise ScenarioError("controller.sign", f"expected one of {list(SIGNS)}, got {sign!r}")
     init = _keys(d.get("initial", {}), "controller.initial", INITIAL_KEYS)
     return ControllerSpec(
-        gamma=frozen_array(gamma), kappa=frozen_array(kappa),
+        gamma=frozen_array(gamma),
+        kappa=frozen_array(kappa),
         eps1=_per_follower(d.get("eps1", 0.1), "controller.eps1", q),
         eps2=_per_follower(d.get("eps2", 0.1), "controller.eps2", q),
         sign=sign,
         sign_k=_number(d.get("sign_k", 10.0), "controller.sign_k", lo=0.0, lo_open=True),
-        projection_bound=_number(d.get("projection_bound", 10.0), "controller.projection_bound", lo=0.0, lo_open=True),
+        projection_bound=_number(
+            d.get("projection_bound", 10.0), "controller.projection_bound", lo=0.0, lo_open=True
+        ),
         projection_tolerance=_number(
-            d.get("projection_tolerance", 0.1), "controller.projection_tolerance", lo=0.0, lo_open=True
+            d.get("projection_tolerance", 0.1),
+            "controller.projection_tolerance",
+            lo=0.0,
+            lo_open=True,
         ),
         leakage=_number(d.get("leakage", 0.0), "controller.leakage", lo=0.0),
-        **{f"initial_{k}": _number(init.get(k, 0.0), f"controller.initial.{k}") for k in INITIAL_KEYS},
+        **{
+            f"initial_{k}": _number(init.get(k, 0.0), f"controller.initial.{k}")
+            for k in INITIAL_KEYS
+        },
     )
 
 
 def _simulation(raw: object) -> SimulationSpec:
-    d = _keys(raw or {}, "simulation",
-              {"t_end", "step", "method", "correctors", "window_policy", "blowup_bound"})
+    d = _keys(
+        raw or {},
+        "simulation",
+        {"t_end", "step", "method", "correctors", "window_policy", "blowup_bound"},
+    )
     method = d.get("method", "pece")
     if method not in METHODS:
         raise ScenarioError("simulation.method", f"expected one of {list(METHODS)}, got {method!r}")
@@ -353,19 +409,32 @@ def _simulation(raw: object) -> SimulationSpec:
     t_end = _number(d.get("t_end", 50.0), "simulation.t_end", lo=0.0, lo_open=True)
     step = _number(d.get("step", 1e-3), "simulation.step", lo=0.0, lo_open=True)
     if step > t_end:
-        raise ScenarioError("simulation.step", f"expected a step <= t_end ({t_end:g}), got {step:g}")
+        raise ScenarioError(
+            "simulation.step", f"expected a step <= t_end ({t_end:g}), got {step:g}"
+        )
     corr = d.get("correctors", 1)
     if isinstance(corr, bool) or not isinstance(corr, int) or corr < 1:
         raise ScenarioError("simulation.correctors", f"expected an integer >= 1, got {corr!r}")
     return SimulationSpec(
-        t_end=t_end, step=step, method=method, correctors=corr, window_policy=policy,
-        blowup_bound=_number(d.get("blowup_bound", 1e8), "simulation.blowup_bound", lo=0.0, lo_open=True),
+        t_end=t_end,
+        step=step,
+        method=method,
+        correctors=corr,
+        window_policy=policy,
+        blowup_bound=_number(
+            d.get("blowup_bound", 1e8), "simulation.blowup_bound", lo=0.0, lo_open=True
+        ),
     )
 
 
 def scenario_from_data(data: object, source: str = "") -> Scenario:
     """Validate parsed YAML data and build a :class:`Scenario`."""
-    d = _keys(data, "", TOP_KEYS, {"name", "n_state", "leaders", "followers", "topology", "fuzzy", "controller"})
+    d = _keys(
+        data,
+        "",
+        TOP_KEYS,
+        {"name", "n_state", "leaders", "followers", "topology", "fuzzy", "controller"},
+    )
     name = _name(d["name"], "name")
     n = d["n_state"]
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 64:
@@ -375,14 +444,20 @@ def scenario_from_data(data: object, source: str = "") -> Scenario:
     for key, kind in (("leaders", "leader"), ("followers", "follower")):
         if not isinstance(d[key], Sequence) or isinstance(d[key], str) or not d[key]:
             raise ScenarioError(key, f"expected a non-empty list of {kind}s")
-    leaders = tuple(_leader(x, f"leaders[{k}]", n, order, params) for k, x in enumerate(d["leaders"]))
+    leaders = tuple(
+        _leader(x, f"leaders[{k}]", n, order, params) for k, x in enumerate(d["leaders"])
+    )
     followers = tuple(
         _follower(x, f"followers[{k}]", n, order, params) for k, x in enumerate(d["followers"])
     )
     names = [a.name for a in followers] + [a.name for a in leaders]
     for k, nm in enumerate(names):
         if nm in names[:k]:
-            where = f"followers[{k}].name" if k < len(followers) else f"leaders[{k - len(followers)}].name"
+            where = (
+                f"followers[{k}].name"
+                if k < len(followers)
+                else f"leaders[{k - len(followers)}].name"
+            )
             raise ScenarioError(where, f"duplicate agent name {nm!r}")
     bounds = _keys(d.get("bounds", {}), "bounds", {"state_box"})
     box_raw = bounds.get("state_box", [-65.0, 65.0])
@@ -398,7 +473,7 @@ def scenario_from_data(data: object, source: str = "") -> Scenario:
         n_state=n,
         leaders=leaders,
         followers=followers,
-        edges=_topology(d["topology"], names),
+        edges=_topology(d["topology"], names, [a.name for a in leaders]),
         fuzzy=_fuzzy(d["fuzzy"], n),
         controller=_controller(d["controller"], len(followers)),
         state_box=box,
@@ -422,7 +497,8 @@ def scenario_text(name_or_path: str | Path) -> tuple[str, str]:
         return res.read_text(encoding="utf-8"), f"builtin:{name_or_path}"
     if not p.is_file():
         raise ScenarioError(
-            "scenario", f"expected a built-in name {list_scenarios()} or a readable file, got {str(p)!r}"
+            "scenario",
+            f"expected a built-in name {list_scenarios()} or a readable file, got {str(p)!r}",
         )
     try:
         return p.read_text(encoding="utf-8"), str(p)

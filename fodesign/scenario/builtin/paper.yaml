@@ -135,7 +135,7 @@ bounds:
   state_box: [-65, 65]   # the region on which the paper claims rho1 ~ 122.4, rho2 ~ 148.7 (Table 2)
 simulation:
   t_end: 50            # default: covers the fault window [20, 40] s and its recovery (NOTATION 10)
-  step: 0.001          # default: not given
+  step: 0.001          # default: not given; 1 ms keeps gain*h^alpha well below 1 for explicit ABM
   method: pece
   correctors: 1
   # default: tau_1..tau_3 are negative half the time (NOTATION 14); a window into the future is

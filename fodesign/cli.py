@@ -1,0 +1,164 @@
+"""Command-line interface: the one composition root that wires the stages together.
+
+Exit codes: 0 success (every condition holds), 1 a condition fails, 2 invalid input,
+3 a detected blow-up. Invalid input prints one line ``fodesign: error: <field>: <message>``
+on stderr and writes nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+from fodesign.errors import (
+    EXIT_BLOWUP,
+    EXIT_CONDITIONS_FAIL,
+    EXIT_INVALID_INPUT,
+    EXIT_OK,
+    BlowUpError,
+    ScenarioError,
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code 2 (its default code, kept explicit)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_INVALID_INPUT, f"fodesign: error: {message}\n")
+
+
+def write_json_atomic(path: str | Path, data: object) -> None:
+    """Write JSON to ``path`` via a temporary file, so a failure leaves nothing half-written."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(data, fh, indent=2, allow_nan=False)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+# ----------------------------------------------------------------------------- commands
+def _cmd_scenario(args: argparse.Namespace) -> int:
+    from fodesign.scenario import list_scenarios, scenario_text
+
+    if args.action == "list":
+        from fodesign.scenario import load_scenario
+
+        for name in list_scenarios():
+            desc = load_scenario(name).description
+            print(f"{name:12s} {desc}")
+        return EXIT_OK
+    if args.name is None:
+        raise ScenarioError("scenario show", "expected a scenario name")
+    text, _ = scenario_text(args.name)
+    sys.stdout.write(text)
+    return EXIT_OK
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from fodesign.check import format_check, run_check
+    from fodesign.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    result = run_check(scenario, sdp=not args.no_sdp)
+    if args.json:
+        write_json_atomic(args.json, result)
+    if not args.quiet:
+        print(format_check(result))
+    return EXIT_OK if result["verdict"]["ok"] else EXIT_CONDITIONS_FAIL
+
+
+def _cmd_topology(args: argparse.Namespace) -> int:
+    from fodesign.check import format_topology, run_topology
+
+    result = run_topology(args.edges, args.leaders, sdp=not args.no_sdp)
+    if args.json:
+        write_json_atomic(args.json, result)
+    if not args.quiet:
+        print(format_topology(result))
+    return EXIT_OK if result["verdict"]["ok"] else EXIT_CONDITIONS_FAIL
+
+
+def _cmd_model(args: argparse.Namespace) -> int:
+    from fodesign.scenario import load_scenario
+    from fodesign.symbolic import latex_equations, model_summary
+
+    scenario = load_scenario(args.scenario)
+    summary = model_summary(scenario)
+    width = max(len(k) for k in summary)
+    for key, value in summary.items():
+        print(f"{key:<{width}}  {value}")
+    if args.latex:
+        print()
+        for label, tex in latex_equations(scenario):
+            print(f"% {label}\n{tex}\n")
+    return EXIT_OK
+
+
+COMMANDS = {
+    "scenario": _cmd_scenario,
+    "check": _cmd_check,
+    "topology": _cmd_topology,
+    "model": _cmd_model,
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``fodesign`` argument parser (exposed for documentation and tests)."""
+    p = _Parser(prog="fodesign", description=__doc__.splitlines()[0])
+    from fodesign import __version__
+
+    p.add_argument("--version", action="version", version=f"fodesign {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    s = sub.add_parser("scenario", help="list built-in scenarios or print one as YAML")
+    s.add_argument("action", choices=["list", "show"])
+    s.add_argument("name", nargs="?")
+
+    c = sub.add_parser("check", help="certificates, assumptions and gain conditions (18)-(19)")
+    c.add_argument("scenario", nargs="?", default="paper", help="built-in name or YAML path")
+    c.add_argument("--json", metavar="FILE", help="write the machine-readable result")
+    c.add_argument("--no-sdp", action="store_true", help="skip the SDP cross-check")
+    c.add_argument("-q", "--quiet", action="store_true", help="print nothing; use the exit code")
+
+    t = sub.add_parser("topology", help="topology and Lyapunov certificate of an edge list")
+    t.add_argument("edges", help="CSV with header source,target,weight (source -> target)")
+    t.add_argument("--leaders", required=True, help="comma-separated leader names")
+    t.add_argument("--json", metavar="FILE")
+    t.add_argument("--no-sdp", action="store_true")
+    t.add_argument("-q", "--quiet", action="store_true")
+
+    m = sub.add_parser("model", help="sizes of the symbolic model; --latex for its equations")
+    m.add_argument("scenario", nargs="?", default="paper")
+    m.add_argument("--latex", action="store_true")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``fodesign`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except ScenarioError as exc:
+        print(f"fodesign: error: {exc}", file=sys.stderr)
+        return EXIT_INVALID_INPUT
+    except BlowUpError as exc:
+        print(f"fodesign: blow-up: {exc}", file=sys.stderr)
+        return EXIT_BLOWUP
+    except BrokenPipeError:
+        return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
