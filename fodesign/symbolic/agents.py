@@ -1,0 +1,164 @@
+"""Agent models of eqs. (4)-(5): follower plants, the actuator fault map, leader dynamics.
+
+Follower ``i`` (eq. (4) first line with (5)):
+
+``D^alpha s_i = A_i s_i + g_i1(s_i(t - d_i(t))) + z_i + g_i3(s_i) + u_i^F + Delta_i(t, s_i)``,
+
+with ``z_i = int_{t - tau_i(t)}^t g_i2(s_i(r)) dr`` an *input*: delays and the distributed-delay
+integral are resolved by the simulator (the fractional solver keeps the history), not here.
+Leader ``k``: ``D^alpha v_k = Phi_k(v_k)`` (eq. (4) second line).
+
+Actuator faults (NOTATION 11): ``u^F = beta^F u + bias(t)`` on each window ``start <= t <= end``;
+with several active windows the effectiveness factors multiply and the biases add.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from fodesign.scenario.expr import state_symbols, t, to_casadi
+from fodesign.scenario.model import FaultWindow, Follower, Leader, Scenario
+
+
+def _index(scenario: Scenario, i: object, kind: str) -> int:
+    count = scenario.n_followers if kind == "follower" else scenario.n_leaders
+    if isinstance(i, bool) or not isinstance(i, int | np.integer) or not 0 <= i < count:
+        raise ValueError(f"{kind} index: expected an integer in [0, {count}), got {i!r}")
+    return int(i)
+
+
+def fault_expression(faults: tuple[FaultWindow, ...], tt, u):
+    """``u^F`` of (4) for a CasADi time ``tt`` and input column ``u`` (NOTATION 11)."""
+    n = u.shape[0]
+    eff = 1.0
+    bias = [0.0] * n
+    for w in faults:
+        active = tt >= w.start
+        if np.isfinite(w.end):
+            active = ca.logic_and(active, tt <= w.end)
+        eff = eff * ca.if_else(active, w.effectiveness, 1.0)
+        for k in range(n):
+            b = w.bias[k]
+            if b != 0:
+                # if_else, not active*b: a bias that is not finite outside its window stays masked
+                bias[k] = bias[k] + ca.if_else(active, to_casadi(b, {t: tt}), 0.0)
+    return eff * u + ca.vertcat(*bias)
+
+
+def _linear(A: np.ndarray, s):
+    """``A s`` without structural zeros (keeps the instruction count small)."""
+    rows = []
+    for k in range(A.shape[0]):
+        acc = 0.0
+        for col in range(A.shape[1]):
+            a = float(A[k, col])
+            if a == 0.0:
+                continue
+            term = s[col] if a == 1.0 else (-s[col] if a == -1.0 else a * s[col])
+            acc = term if isinstance(acc, float) and acc == 0.0 else acc + term
+        rows.append(acc)
+    return ca.vertcat(*rows)
+
+
+def _vector(exprs, mapping):
+    return ca.vertcat(*[to_casadi(e, mapping) for e in exprs])
+
+
+def plant_expression(follower: Follower, tt, s, s_delayed, z, u, *, faults: bool = True):
+    """Right-hand side of follower ``follower`` (eqs. (4)-(5)) as a CasADi column."""
+    n = s.shape[0]
+    syms = state_symbols("s", n)
+    now = {sym: s[k] for k, sym in enumerate(syms)} | {t: tt}
+    past = {sym: s_delayed[k] for k, sym in enumerate(syms)} | {t: tt}
+    u_f = fault_expression(follower.faults, tt, u) if faults else u
+    return (
+        _linear(follower.A, s)
+        + _vector(follower.g_delayed, past)
+        + z
+        + _vector(follower.g_unknown, now)
+        + u_f
+        + _vector(follower.uncertainty, now)
+    )
+
+
+def plant_function(
+    follower: Follower, n: int, *, faults: bool = True, name: str = ""
+) -> ca.Function:
+    """``casadi.Function`` ``(t, s, s_delayed, z, u) -> ds`` of one follower."""
+    tt = ca.SX.sym("t")
+    s, sd, z, u = (ca.SX.sym(nm, n) for nm in ("s", "s_delayed", "z", "u"))
+    ds = plant_expression(follower, tt, s, sd, z, u, faults=faults)
+    return ca.Function(
+        name or f"plant_{follower.name}",
+        [tt, s, sd, z, u],
+        [ds],
+        ["t", "s", "s_delayed", "z", "u"],
+        ["ds"],
+    )
+
+
+def follower_plant(scenario: Scenario, i: int, *, faults: bool = True) -> ca.Function:
+    """Plant of follower ``i`` (0-based), eqs. (4)-(5).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    i : int
+        0-based follower index.
+    faults : bool
+        Apply the actuator fault windows (``False`` gives the fault-free comparison).
+
+    Returns
+    -------
+    casadi.Function
+        ``plant_<name>(t, s, s_delayed, z, u) -> ds`` where ``s_delayed = s(t - d_i(t))`` and
+        ``z = int_{t - tau_i(t)}^t g_i2(s(r)) dr``, all columns of ``n_state``.
+    """
+    i = _index(scenario, i, "follower")
+    return plant_function(scenario.followers[i], scenario.n_state, faults=faults)
+
+
+def fault_map(scenario: Scenario, i: int) -> ca.Function:
+    """Actuator fault map ``faults_<name>(t, u) -> u_F`` of follower ``i`` (NOTATION 11)."""
+    i = _index(scenario, i, "follower")
+    f = scenario.followers[i]
+    tt, u = ca.SX.sym("t"), ca.SX.sym("u", scenario.n_state)
+    return ca.Function(
+        f"faults_{f.name}", [tt, u], [fault_expression(f.faults, tt, u)], ["t", "u"], ["u_F"]
+    )
+
+
+def leader_expression(leader: Leader, tt, v):
+    """``Phi_k(v)`` of (4) as a CasADi column."""
+    syms = state_symbols("v", v.shape[0])
+    return _vector(leader.dynamics, {sym: v[k] for k, sym in enumerate(syms)} | {t: tt})
+
+
+def leader_function(leader: Leader, n: int, *, name: str = "") -> ca.Function:
+    """``casadi.Function`` ``(t, v) -> dv`` of one leader."""
+    tt, v = ca.SX.sym("t"), ca.SX.sym("v", n)
+    return ca.Function(
+        name or f"leader_{leader.name}", [tt, v], [leader_expression(leader, tt, v)],
+        ["t", "v"], ["dv"],
+    )  # fmt: skip
+
+
+def leader_dynamics(scenario: Scenario, k: int) -> ca.Function:
+    """Leader ``k`` (0-based): ``leader_<name>(t, v) -> dv = Phi_k(v)`` (eq. (4))."""
+    k = _index(scenario, k, "leader")
+    return leader_function(scenario.leaders[k], scenario.n_state)
+
+
+def integrand_function(follower: Follower, n: int, *, name: str = "") -> ca.Function:
+    """``casadi.Function`` ``s -> g_i2(s)``, the distributed-delay integrand of (5)."""
+    s = ca.SX.sym("s", n)
+    syms = state_symbols("s", n)
+    g = _vector(follower.g_distributed, {sym: s[k] for k, sym in enumerate(syms)})
+    return ca.Function(name or f"integrand_{follower.name}", [s], [g], ["s"], ["g"])
+
+
+def distributed_integrand(scenario: Scenario, i: int) -> ca.Function:
+    """Follower ``i``'s integrand ``integrand_<name>(s) -> g_i2(s)`` of (5)."""
+    i = _index(scenario, i, "follower")
+    return integrand_function(scenario.followers[i], scenario.n_state)
