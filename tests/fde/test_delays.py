@@ -1,0 +1,131 @@
+"""Discrete and distributed delays against manufactured solutions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.polynomial import Polynomial as P
+
+from fodesign.fde import solve
+from fodesign.fde.delays import interp_scalar, interp_vector
+
+from .fde_support import caputo_poly, fitted_order
+
+ALPHA = np.array([0.6, 0.8])
+# exact y on t ≥ 0 (y = y(0) before): smooth, y(0) = y0
+POLYS = [P([1.0, 0.0, 1.0]), P([0.5, 0.0, -0.4, 0.6])]  # no t¹ term: f stays C¹-ish at 0
+Y0 = np.array([p(0.0) for p in POLYS])
+
+
+def y_exact(t):
+    t = np.asarray(t, dtype=float)
+    return np.array([np.where(t > 0, p(np.maximum(t, 0)), p(0.0)) for p in POLYS])
+
+
+def g_fun(y):
+    return np.array([y[0] * y[1], y[1] ** 2])
+
+
+# g(y_exact(r)) as polynomials, and their antiderivatives, for exact window integrals
+G_POLYS = [POLYS[0] * POLYS[1], POLYS[1] ** 2]
+G_INT = [q.integ() for q in G_POLYS]
+
+
+def window_exact(t, tau):
+    a = t - tau
+    out = []
+    for q, Q in zip(G_POLYS, G_INT, strict=True):
+        # constant history g(y0) on r < 0, the polynomial on r ≥ 0
+        neg = q(0.0) * (min(t, 0.0) - min(a, 0.0))
+        out.append(neg + Q(max(t, 0.0)) - Q(max(a, 0.0)))
+    return np.array(out)
+
+
+def d_scalar(t):
+    # passes through 0 at t = 0.5, so it is below h for every h on a neighbourhood
+    return 0.5 * (t - 0.5) ** 2
+
+
+def d_vector(t):
+    return np.array([0.5 * (t - 0.5) ** 2, 0.25 + 0.2 * np.sin(4 * t)])
+
+
+def tau_vector(t):
+    return np.array([0.3 + 0.2 * np.sin(3 * t), 0.15 + 0.1 * np.cos(2 * t)])
+
+
+def make_problem(delay, window):
+    def f(t, y, yd, z):
+        ye = y_exact(t)
+        dd = np.broadcast_to(delay(t), (2,))
+        yde = np.array([y_exact(t - dd[j])[j] for j in range(2)])
+        tt = np.broadcast_to(window(t), (2,))
+        ze = np.array([window_exact(t, tt[j])[j] for j in range(2)])
+        forcing = np.array([caputo_poly(p.coef, a, t) for p, a in zip(POLYS, ALPHA,
+                                                                          strict=True)])
+        rhs = np.array([-y[0] + 0.8 * yd[1] + z[0], -0.5 * y[1] * yd[0] + 0.7 * z[1]])
+        rhs_e = np.array([-ye[0] + 0.8 * yde[1] + ze[0], -0.5 * ye[1] * yde[0] + 0.7 * ze[1]])
+        return rhs + (forcing - rhs_e)
+
+    return f
+
+
+@pytest.mark.parametrize("method", ["pece", "trapezoid"])
+@pytest.mark.parametrize("shape", ["scalar", "vector"])
+def test_delay_and_window_convergence(method, shape):
+    delay = d_scalar if shape == "scalar" else d_vector
+    window = (lambda t: 0.3 + 0.2 * np.sin(3 * t)) if shape == "scalar" else tau_vector
+    f = make_problem(delay, window)
+    hs = [1 / 50, 1 / 100, 1 / 200, 1 / 400]
+    errs = []
+    for h in hs:
+        s = solve(f, Y0, ALPHA, 1.0, h, delay=delay, window=window, g=g_fun, method=method)
+        errs.append(np.abs(s.y - y_exact(s.t).T).max())
+    # the exact solution is smooth in t: rate 1 + min α (pece), trapezoid at least that
+    assert fitted_order(hs, errs) >= 1 + ALPHA.min() - 0.15, errs
+    assert errs[-1] < 1e-4
+
+
+def test_interpolation_exact_for_cubics_including_current_node():
+    h, m = 0.1, 7
+    t = h * np.arange(m + 1)
+    A = np.column_stack([1 + 2 * t - t**2 + 0.5 * t**3, -t**3])
+    for s in [0.0, 0.05, 0.33, 0.65, 0.69, 0.7]:  # 0.65..0.7 lies in the last step
+        exact = np.array([1 + 2 * s - s**2 + 0.5 * s**3, -s**3])
+        assert np.allclose(interp_scalar(A, s / h, m), exact, atol=1e-13)
+        v = interp_vector(A, np.full(2, s / h), m, np.arange(2))
+        assert np.allclose(v, exact, atol=1e-13)
+
+
+def test_delay_below_step_uses_the_current_estimate():
+    # D^α y = y(t − d) with d ≡ 0 is D^α y = y: must match the delay-free solution
+    # (the stencil's right node is the current step's estimate)
+    h = 1e-2
+    a = solve(lambda t, y, yd, z: yd, [1.0], 0.7, 1.0, h, delay=lambda t: 0.0)
+    b = solve(lambda t, y: y, [1.0], 0.7, 1.0, h)
+    assert np.abs(a.y - b.y).max() < 1e-13
+    # delays that are small fractions of h: the solution moves linearly in d (smoothly)
+    c1 = solve(lambda t, y, yd, z: yd, [1.0], 0.7, 1.0, h, delay=lambda t: 0.01 * h)
+    c2 = solve(lambda t, y, yd, z: yd, [1.0], 0.7, 1.0, h, delay=lambda t: 0.02 * h)
+    d1, d2 = np.abs(c1.y - b.y).max(), np.abs(c2.y - b.y).max()
+    assert 0 < d1 < 1e-2 * h**0.5
+    assert d2 / d1 == pytest.approx(2.0, rel=0.05)
+
+
+def test_history_before_zero_is_y0():
+    # with d ≥ t the delayed value is y0: D^α y = y(t − 2) on [0, 1] is D^α y = y0
+    s = solve(lambda t, y, yd, z: yd, [2.0], 0.5, 1.0, 1e-2, delay=lambda t: 2.0)
+    exact = 2.0 + 2.0 * s.t**0.5 / 0.886226925452758  # y0 (1 + t^α/Γ(1+α))
+    assert np.abs(s.y[:, 0] - exact).max() < 1e-12
+
+
+@pytest.mark.parametrize("method", ["pece", "trapezoid"])
+def test_window_without_delay_passes_y_as_y_delayed(method):
+    seen = []
+
+    def f(t, y, yd, z):
+        seen.append(np.array_equal(y, yd))
+        return -y + 0.5 * z
+
+    s = solve(f, [1.0], 0.7, 0.5, 1e-2, window=lambda t: 0.1, g=lambda y: y, method=method)
+    assert s.blowup is None and all(seen)
