@@ -105,11 +105,57 @@ def _cmd_model(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    import math
+
+    import numpy as np
+
+    from fodesign.metrics import hull_distance
+    from fodesign.report.figures import write_simulation_figures
+    from fodesign.scenario import load_scenario
+    from fodesign.simulate import simulate, text_progress
+
+    # validate every option before anything is built or written
+    for opt, val in (("--t-end", args.t_end), ("--step", args.step)):
+        if val is not None and not (math.isfinite(val) and val > 0):
+            raise ScenarioError(opt, f"expected a positive number, got {val:g}")
+    if args.save_every is not None and args.save_every < 1:
+        raise ScenarioError("--save-every", f"expected an integer >= 1, got {args.save_every}")
+    scenario = load_scenario(args.scenario)
+    t_end = scenario.simulation.t_end if args.t_end is None else args.t_end
+    step = scenario.simulation.step if args.step is None else args.step
+    if step > t_end:
+        raise ScenarioError("--step", f"expected a step <= t_end ({t_end:g}), got {step:g}")
+    # default: at most ~10 000 saved samples (the solver still uses every step)
+    every = args.save_every or max(1, math.ceil(t_end / step / 10_000))
+    out = Path(args.out) if args.out else Path("out") / scenario.name
+    traj = simulate(scenario, controller=args.controller, faults=not args.no_faults,
+                    t_end=t_end, step=step, method=args.method, save_every=every,
+                    progress=text_progress())  # fmt: skip
+    traj.save(out / "trajectory.npz")
+    write_simulation_figures(traj, out)
+
+    lay = traj.layout
+    final = hull_distance(traj.followers[-1], traj.leaders[-1])
+    print(f"{scenario.name}: {traj.controller} controller, {traj.options['method']}, "
+          f"h = {step:g} s, t = {traj.t[-1]:g} of {t_end:g} s, wall {traj.wall_time:.2f} s")
+    print("final containment error dist(s_i, Co{v_k}):  " + "  ".join(
+        f"{nm} {d:.3g}" for nm, d in zip(lay.follower_names, final, strict=True)))
+    umax = float(np.nanmax(np.abs(traj.controls))) if traj.controls.size else 0.0
+    print(f"max |u| = {umax:.3g}; wrote {out / 'trajectory.npz'} and plots in {out}")
+    if traj.blowup is not None:
+        what = traj.blowup.message.removeprefix("blow-up ")  # main() prefixes "blow-up: "
+        raise BlowUpError(f"{what}; partial trajectory (t <= {traj.t[-1]:.4g} s) "
+                          f"and plots written to {out}")
+    return EXIT_OK
+
+
 COMMANDS = {
     "scenario": _cmd_scenario,
     "check": _cmd_check,
     "topology": _cmd_topology,
     "model": _cmd_model,
+    "simulate": _cmd_simulate,
 }
 
 
@@ -141,6 +187,17 @@ def build_parser() -> argparse.ArgumentParser:
     m = sub.add_parser("model", help="sizes of the symbolic model; --latex for its equations")
     m.add_argument("scenario", nargs="?", default="paper")
     m.add_argument("--latex", action="store_true")
+    r = sub.add_parser("simulate", help="closed-loop simulation: trajectory.npz and plots")
+    r.add_argument("scenario", nargs="?", default="paper", help="built-in name or YAML path")
+    r.add_argument("--t-end", type=float, metavar="T", help="final time [s] (scenario's default)")
+    r.add_argument("--step", type=float, metavar="H", help="time step [s] (scenario's default)")
+    r.add_argument("--method", choices=["pece", "trapezoid"])
+    r.add_argument("--controller", choices=["symbolic", "c", "pid", "type1"], default="symbolic",
+                   help="proposed law (symbolic or compiled C) or a baseline of section 5.2")
+    r.add_argument("--no-faults", action="store_true", help="fault-free comparison run")
+    r.add_argument("--out", metavar="DIR", help="output directory (default out/<scenario>)")
+    r.add_argument("--save-every", type=int, metavar="K",
+                   help="keep every K-th step (default: at most ~10 000 samples)")
     return p
 
 

@@ -69,6 +69,33 @@ def interp_vector(A: np.ndarray, u: np.ndarray, m: int, cols: np.ndarray) -> np.
     return out
 
 
+def stencil(u: np.ndarray, m: int, cols: np.ndarray, dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices (p, k) into a C-ordered (rows, dim) array and the weights (p, k) of
+    :func:`interp_vector` (same formulas), so a value is ``(w * A.ravel().take(fi)).sum(0)``.
+    Depends on t only (through u and m): computed once per step and reused by every
+    evaluation of that step."""
+    p = 4 if m >= 3 else m + 1
+    k = np.floor(u)
+    start = np.clip(k - 1.0, 0.0, float(m + 1 - p))
+    x = u - start
+    si = start.astype(np.intp)
+    if p == 4:
+        x1, x2, x3 = x - 1.0, x - 2.0, x - 3.0
+        w = np.stack([-x1 * x2 * x3 / 6.0, x * x2 * x3 / 2.0, -x * x1 * x3 / 2.0,
+                      x * x1 * x2 / 6.0])
+    else:
+        rows = []
+        for i in range(p):
+            wi = np.ones_like(u)
+            for j in range(p):
+                if j != i:
+                    wi = wi * (x - j) / (i - j)
+            rows.append(wi)
+        w = np.stack(rows)
+    fi = (si[None, :] + np.arange(p)[:, None]) * dim + cols[None, :]
+    return fi, w
+
+
 class Aux:
     """Evaluator of (y_delayed, z) at step m for the current estimate of y_m.
 
@@ -104,6 +131,8 @@ class Aux:
         self.cols = np.arange(dim)
         self.zero = np.zeros(dim)
         self.touched = False
+        self._dcache: tuple | None = None  # per-step stencils: (m, t, ...)
+        self._wcache: tuple | None = None
         if window is not None:
             assert g is not None
             self.Gc = np.zeros_like(Y)
@@ -134,6 +163,18 @@ class Aux:
             u = s / self.h
             self.touched = u > m - 3  # the cubic stencil then includes node m (the estimate)
             return interp_scalar(self.Y, u, m)
+        c = self._dcache
+        if c is None or c[0] != m or c[1] != t:
+            c = self._delay_stencil(m, t, d)
+        _, _, touched, idx, fi, w, early = c
+        self.touched = touched
+        # components with d = 0 read the current estimate Y[m] (what the stencil would return)
+        val = self.Y[m].copy()
+        if idx.size:
+            val[idx] = (w * self.Y.reshape(-1).take(fi)).sum(axis=0)
+        return np.where(early, self.y0, val) if early is not None else val
+
+    def _delay_stencil(self, m: int, t: float, d) -> tuple:
         d = np.asarray(d, dtype=float)
         if d.shape != (self.dim,):
             raise FdeInputError("delay", f"expected a scalar or {self.dim} values, got shape "
@@ -143,9 +184,13 @@ class Aux:
             raise DelayError(t, j, float(d[j]))
         s = t - d
         u = np.maximum(s, 0.0) / self.h
-        self.touched = bool(np.any(u > m - 3))
-        val = interp_vector(self.Y, u, m, self.cols)
-        return np.where(s <= 0.0, self.y0, val)
+        touched = bool(np.any(u > m - 3))
+        idx = np.flatnonzero(d > 0.0)
+        fi, w = stencil(u[idx], m, self.cols[idx], self.dim)
+        early = s <= 0.0
+        c = (m, t, touched, idx, fi, w, early if early.any() else None)
+        self._dcache = c
+        return c
 
     def _policy(self, tau, t: float):
         if self.policy == "error":
@@ -176,17 +221,42 @@ class Aux:
             if s < 0.0:
                 return Gm - self.g0 * s
             return Gm - interp_scalar(Gc, s / h, m)
+        c = self._wcache
+        if c is None or c[0] != m or c[1] != t:
+            c = self._window_stencil(m, t, tau)
+        elif c[2]:
+            self.stats["window_policy_applied"] += c[2]  # counted per evaluation, as uncached
+        _, _, _, idx, fi, w, early, g0s = c
+        # tau = 0: an empty window, z = 0 (the stencil would return Gm itself)
+        z = np.zeros(self.dim)
+        if idx.size:
+            val = (w * Gc.reshape(-1).take(fi)).sum(axis=0)
+            if early is not None:
+                val = np.where(early, -g0s, val)  # constant history: G(s) = g(y0) s for s < 0
+            z[idx] = Gm[idx] - val
+        return z
+
+    def _window_stencil(self, m: int, t: float, tau) -> tuple:
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (self.dim,):
             raise FdeInputError("window", f"expected a scalar or {self.dim} values, got shape "
                                 f"{tau.shape}")
         if not np.all(np.isfinite(tau)):
             raise FdeInputError("window", f"expected finite tau(t), got {tau.tolist()} at t={t}")
+        applied = 0
         if (tau < 0.0).any():
+            before = self.stats["window_policy_applied"]
             tau = self._policy(tau, t)
+            applied = self.stats["window_policy_applied"] - before
         s = t - tau
-        val = interp_vector(Gc, np.maximum(s, 0.0) / h, m, self.cols)
-        return Gm - np.where(s < 0.0, self.g0 * s, val)
+        idx = np.flatnonzero(tau != 0.0)
+        si = s[idx]
+        fi, w = stencil(np.maximum(si, 0.0) / self.h, m, self.cols[idx], self.dim)
+        early = si < 0.0
+        g0s = -self.g0[idx] * si
+        c = (m, t, applied, idx, fi, w, early if early.any() else None, g0s)
+        self._wcache = c
+        return c
 
     def commit(self, m: int, y: np.ndarray) -> None:
         """Make row m of the running integral use the accepted y_m (implicit methods)."""

@@ -77,9 +77,12 @@ def solve(
 ) -> Solution:
     r"""Solve the Caputo system D^α y = f(t, y(t), y(t − d(t)), ∫_{t−τ(t)}^{t} g(y(r)) dr).
 
-    Constant history y(t) = y0 for t ≤ 0, 0 < α < 1 (per component), uniform grid t_m = m h,
-    m = 0..N with N = t_end/h (rounded up when not an integer).  This is the solver behind the
-    closed loop of the paper's fractional-order agents (eqs. (1)–(2) with delays as in (5)).
+    Constant history y(t) = y0 for t ≤ 0, 0 < α ≤ 1 (per component; at α = 1 the Caputo
+    derivative is the ordinary one and the weights reduce to the rectangle / trapezoid rules over
+    the whole history, so integer-order states, e.g. a baseline controller's, can ride along),
+    uniform grid t_m = m h, m = 0..N with N = t_end/h (rounded up when not an integer).  This is
+    the solver behind the closed loop of the paper's fractional-order agents (eqs. (1)–(2) with
+    delays as in (5)).
 
     Parameters
     ----------
@@ -90,7 +93,7 @@ def solve(
     y0
         Initial value and history, shape (dim,) (a scalar means dim = 1).
     alpha
-        Order in (0, 1), a scalar or one per component.
+        Order in (0, 1], a scalar or one per component.
     t_end, h
         Final time and step, both > 0.
     delay
@@ -141,13 +144,13 @@ def solve(
     try:
         al = np.array(alpha, dtype=float)
     except (TypeError, ValueError):
-        raise FdeInputError("alpha", f"expected numbers in (0, 1), got {alpha!r}") from None
+        raise FdeInputError("alpha", f"expected numbers in (0, 1], got {alpha!r}") from None
     if al.ndim == 0:
         al = np.full(dim, float(al))
     if al.shape != (dim,):
         raise FdeInputError("alpha", f"expected a scalar or {dim} values, got shape {al.shape}")
-    if not np.all((al > 0.0) & (al < 1.0)):
-        raise FdeInputError("alpha", f"expected values in (0, 1), got {al.tolist()}")
+    if not np.all((al > 0.0) & (al <= 1.0)):
+        raise FdeInputError("alpha", f"expected values in (0, 1], got {al.tolist()}")
     t_end = _positive("t_end", t_end)
     h = _positive("h", h)
     if h > t_end:

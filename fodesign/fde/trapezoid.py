@@ -36,6 +36,7 @@ NEWTON_MAXIT = 12
 REFRESH_THETA = 0.3
 THETA_FLOOR = 1e-2
 _FD_EPS = math.sqrt(np.finfo(float).eps)
+_ROUNDOFF = 4.0 * np.finfo(float).eps
 
 
 def order(alpha_min: float) -> float:
@@ -132,7 +133,9 @@ def make_stepper(ctx: StepContext) -> Stepper:
             # keeps one sweep from being accepted unless Δy is already at roundoff level
             theta = max(state["theta"], THETA_FLOOR)
             eta = theta / (1.0 - theta) if theta < 1.0 else math.inf
-            if nrm == 0.0 or eta * nrm <= NEWTON_TOL * (1.0 + float(np.max(np.abs(y)))):
+            scale = 1.0 + float(np.max(np.abs(y)))
+            # a step below the rounding of y cannot change it again (theta -> 1 there): done
+            if nrm <= _ROUNDOFF * scale or eta * nrm <= NEWTON_TOL * scale:
                 return y, True, fresh
             prev = nrm
         return y, False, fresh

@@ -36,7 +36,7 @@ def test_unknown_keyword_rejected():
     "kwargs, field",
     [
         (dict(alpha=0.0), "alpha"),
-        (dict(alpha=1.0), "alpha"),
+        (dict(alpha=1.5), "alpha"),
         (dict(alpha=-0.3), "alpha"),
         (dict(alpha=[0.5, 0.5, 0.5]), "alpha"),
         (dict(alpha=float("nan")), "alpha"),

@@ -1,0 +1,200 @@
+"""The contract of a baseline controller and its closed loop with the scenario's plants.
+
+A baseline (section 5.2: "a classical PID controller and a Type-1 fuzzy logic controller ...
+subjected to the same trajectory reference and external disturbance inputs") is a
+per-follower law, the same for every follower::
+
+    law(e, x) -> (u, dx),    e = r_i - s_i,   r_i(t) = sum_k xi_ik v_k(t),
+
+with ``xi = -Omega_1^{-1} Omega_2`` the containment weights of Lemma 6 (the reference the
+proposed observers (6) converge to, eq. (24), here handed to the baseline directly: it has no
+observer), ``x`` the controller's own *integer-order* states (``D^1 x = dx``, the fde solver's
+alpha = 1) and ``u`` the commanded input, which goes through the same actuator fault map
+``u^F = beta^F u + bias`` (NOTATION 11), delays and uncertainties as the proposed controller.
+
+:func:`baseline_network` builds the closed loop as one CasADi Function, reusing the network's
+open plant model ``rhs_plant``; its state is ``[plants, leaders, x_1 .. x_Q]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from fodesign.scenario.model import Scenario
+from fodesign.symbolic.network import Layout, build_network
+
+
+@dataclass(frozen=True, eq=False)
+class Baseline:
+    """A reference-tracking controller with integer-order states.
+
+    Attributes
+    ----------
+    name : str
+        ``"pid"``, ``"type1"`` or a user's name (recorded in the trajectory).
+    law : casadi.Function
+        ``(e, x) -> (u, dx)`` for one follower: ``e`` (n) the tracking error ``r_i - s_i``,
+        ``x`` (m) the controller states; ``u`` (n), ``dx`` (m).
+    state_labels : tuple of str
+        ``m`` labels of the entries of ``x`` (``"int1"``, ``"filt2"``, ...).
+    initial : callable
+        ``initial(e0) -> x0`` from the initial tracking error (e.g. a derivative filter
+        started at ``e0`` so there is no derivative kick).
+    parameters : mapping
+        The gains and scalings, for the record.
+    """
+
+    name: str
+    law: ca.Function
+    state_labels: tuple[str, ...]
+    initial: Callable[[np.ndarray], np.ndarray]
+    parameters: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def n_states(self) -> int:
+        return len(self.state_labels)
+
+
+def hull_weights(scenario: Scenario) -> np.ndarray:
+    """``xi = -Omega_1^{-1} Omega_2`` (Q x R), the containment reference weights (Lemma 6)."""
+    from fodesign.simulate import hull_weights as _hw
+
+    return _hw(scenario)
+
+
+@dataclass(frozen=True, eq=False)
+class BaselineModel:
+    """Closed loop of a baseline with the scenario's plants and leaders, for the fde solver.
+
+    ``rhs(t, y, y_delayed, z) -> dy`` over ``y = [plants, leaders, x_1..x_Q]`` (``size``
+    entries); ``g``, ``delay``, ``window``, ``has_delay``, ``has_window``, ``alpha``, ``y0``
+    as in :class:`fodesign.symbolic.NetworkModel` (``alpha = 1`` for the controller states);
+    ``controls(t, y) -> u`` (Q n, follower-major); ``xi`` the reference weights.
+    """
+
+    layout: Layout
+    baseline: Baseline
+    size: int
+    rhs: ca.Function
+    g: ca.Function
+    delay: ca.Function
+    window: ca.Function
+    controls: ca.Function
+    has_delay: np.ndarray
+    has_window: np.ndarray
+    alpha: np.ndarray
+    y0: np.ndarray
+    xi: np.ndarray
+    _symbols: tuple = field(repr=False, default=())
+
+    @cached_property
+    def jac_y(self) -> ca.Function:
+        """``(t, y, y_delayed, z) -> d rhs / d y``."""
+        tt, y, yd, z, dy = self._symbols
+        return ca.Function("baseline_jac_y", [tt, y, yd, z], [ca.jacobian(dy, y)],
+                           ["t", "y", "y_delayed", "z"], ["jac_y"])  # fmt: skip
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the controller-state entries, ``"F1.int1"`` ..., in ``y`` order."""
+        return tuple(f"{a}.{lab}" for a in self.layout.follower_names
+                     for lab in self.baseline.state_labels)  # fmt: skip
+
+    def locate(self, index: int) -> tuple[str, str, str]:
+        """``(agent, variable, name)`` of flat index ``index``."""
+        p = self.layout.n_physical
+        if index < p:
+            loc = self.layout.locate(index)
+            return loc.agent, loc.variable, loc.name
+        m = self.baseline.n_states
+        i, k = divmod(index - p, m)
+        return self.layout.follower_names[i], self.baseline.state_labels[k], self.state_names[
+            index - p]
+
+
+def baseline_network(scenario: Scenario, baseline: Baseline, *, faults: bool = True
+                     ) -> BaselineModel:
+    """Closed loop of ``baseline`` on ``scenario``'s plants (4)-(5) and leaders (40).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    baseline : Baseline
+    faults : bool
+        Apply the actuator fault windows, as for the proposed controller.
+
+    Returns
+    -------
+    BaselineModel
+    """
+    net = build_network(scenario, faults=faults)
+    lay = net.layout
+    q, r, n = lay.n_followers, lay.n_leaders, lay.n_state
+    p, m = lay.n_physical, baseline.n_states
+    size = p + q * m
+    pad = lay.size - p
+    xi = hull_weights(scenario)
+
+    tt = ca.MX.sym("t")
+    y, yd, z = ca.MX.sym("y", size), ca.MX.sym("y_delayed", size), ca.MX.sym("z", size)
+
+    def full(v):  # the network's open model takes the full proposed-loop layout
+        return ca.vertcat(v[:p], ca.DM.zeros(pad, 1))
+
+    S = ca.reshape(y[: q * n], n, q)
+    V = ca.reshape(y[lay.leader_offset : p], n, r)
+    X = ca.reshape(y[p:], m, q) if m else ca.MX(0, q)
+    E = ca.mtimes(V, ca.DM(xi).T) - S  # e_i = r_i - s_i, columns
+    law = baseline.law.map(q) if q > 1 else baseline.law
+    U, dX = law(E, X)
+    dphys = net.rhs_plant(tt, full(y), full(yd), full(z), ca.vec(U))
+    dy = ca.vertcat(dphys, ca.vec(dX))
+    names = ["t", "y", "y_delayed", "z"]
+    rhs = ca.Function("baseline_rhs", [tt, y, yd, z], [dy], names, ["dy"])
+    controls = ca.Function("baseline_controls", [tt, y], [ca.vec(U)], ["t", "y"], ["u"])
+
+    g = ca.Function("baseline_g", [y], [ca.vertcat(net.g(full(y))[:p], ca.MX(q * m, 1))],
+                    ["y"], ["g"])  # fmt: skip
+    ts = ca.MX.sym("t")
+    delay = ca.Function("baseline_delay", [ts], [ca.vertcat(net.delay(ts)[:p],
+                                                            ca.MX(q * m, 1))], ["t"], ["d"])
+    window = ca.Function("baseline_window", [ts], [ca.vertcat(net.window(ts)[:p],
+                                                              ca.MX(q * m, 1))], ["t"], ["tau"])
+
+    def ext(a, fill):
+        out = np.concatenate([np.asarray(a)[:p], np.full(q * m, fill, dtype=np.asarray(a).dtype)])
+        out.flags.writeable = False
+        return out
+
+    y0p = np.asarray(net.y0)[:p]
+    S0 = y0p[: q * n].reshape(q, n)
+    V0 = y0p[lay.leader_offset : p].reshape(r, n)
+    E0 = xi @ V0 - S0
+    x0 = np.concatenate([np.asarray(baseline.initial(E0[i]), dtype=float).ravel()
+                         for i in range(q)]) if m else np.zeros(0)  # fmt: skip
+    y0 = np.concatenate([y0p, x0])
+    y0.flags.writeable = False
+    return BaselineModel(
+        layout=lay, baseline=baseline, size=size, rhs=rhs, g=g, delay=delay, window=window,
+        controls=controls, has_delay=ext(net.has_delay, False),
+        has_window=ext(net.has_window, False), alpha=ext(net.alpha, 1.0), y0=y0, xi=xi,
+        _symbols=(tt, y, yd, z, dy),
+    )  # fmt: skip
+
+
+def get_baseline(name: str, scenario: Scenario) -> Baseline:
+    """The default ``"pid"`` or ``"type1"`` baseline for ``scenario``'s state dimension."""
+    if name == "pid":
+        from fodesign.baselines.pid import pid_baseline
+
+        return pid_baseline(scenario.n_state)
+    if name == "type1":
+        from fodesign.baselines.type1 import type1_baseline
+
+        return type1_baseline(scenario.n_state)
+    raise ValueError(f"name: expected 'pid' or 'type1', got {name!r}")

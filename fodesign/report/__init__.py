@@ -1,0 +1,1 @@
+"""Figures and report rendering (``figures``: plots of a simulated run)."""
