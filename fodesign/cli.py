@@ -150,12 +150,76 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_codegen(args: argparse.Namespace) -> int:
+    import math
+
+    from codegen.embedded import DEFAULT_HORIZON, DEFAULT_TOL, write_embedded
+    from fodesign.scenario import load_scenario
+
+    for opt, val in (("--dt", args.dt), ("--horizon", args.horizon), ("--tol", args.tol)):
+        if val is not None and not (math.isfinite(val) and val > 0):
+            raise ScenarioError(opt, f"expected a positive number, got {val:g}")
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out) if args.out else Path("out") / scenario.name / "embedded"
+    if out.exists() and not out.is_dir():
+        raise ScenarioError("--out", f"expected a directory, got the file {str(out)!r}")
+    horizon = DEFAULT_HORIZON if args.horizon is None else args.horizon
+    tol = DEFAULT_TOL if args.tol is None else args.tol
+    try:
+        pkg = write_embedded(scenario, out, dt_min=args.dt, horizon=horizon, tol=tol)
+    except ValueError as exc:  # dt, horizon or tol out of range (the message names it)
+        raise ScenarioError("codegen", str(exc)) from None
+    print(f"{scenario.name}: {len(pkg.followers)} embedded controllers in {out} "
+          f"(dt >= {pkg.dt_min:g} s, kernel tol {pkg.tol:g} up to {pkg.horizon:g} s)")
+    for f in pkg.followers:
+        print(f"  {f.name}: {f.prefix}step.h  {f.kernel.n_modes} memory modes, "
+              f"{f.ctx_bytes} bytes of context")
+    print(f"build: make -C {out}   (library, ./example, ./bench)")
+    return EXIT_OK
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    import math
+    import shlex
+    import time
+
+    from fodesign.report.build import build_report, resolve_scenarios, write_report
+
+    # validate every option before anything runs or is written
+    if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
+        raise ScenarioError("--t-end", f"expected a positive number, got {args.t_end:g}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ScenarioError("--out", f"expected a directory, got the file {str(out)!r}")
+    resolve_scenarios(args.scenario)  # unknown name / invalid file: exit 2 before any work
+    t0 = time.perf_counter()
+    parts = [args.scenario, "--out", str(out)]
+    parts += (["--t-end", f"{args.t_end:g}"] if args.t_end is not None else []) + (
+        ["--quick"] if args.quick else [])
+    command = "fodesign report " + " ".join(shlex.quote(a) for a in parts)
+    report = build_report(args.scenario, t_end=args.t_end, quick=args.quick, command=command,
+                          progress=not args.quiet)  # fmt: skip
+    write_report(report, out)
+    counts: dict[str, int] = {}
+    for c in report.metrics["claims"]:
+        counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
+    print(f"report on {report.subject.name}"
+          + (f" (+ {report.companion.name})" if report.companion is not None else "")
+          + f": {len(report.metrics['claims'])} claims ("
+          + ", ".join(f"{n} {v}" for v, n in counts.items()) + f"); wrote {out / 'report.html'}, "
+          f"report.md, metrics.json and {len(report.figures)} figures in "
+          f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
+    return EXIT_OK
+
+
 COMMANDS = {
     "scenario": _cmd_scenario,
     "check": _cmd_check,
     "topology": _cmd_topology,
     "model": _cmd_model,
+    "codegen": _cmd_codegen,
     "simulate": _cmd_simulate,
+    "report": _cmd_report,
 }
 
 
@@ -187,6 +251,15 @@ def build_parser() -> argparse.ArgumentParser:
     m = sub.add_parser("model", help="sizes of the symbolic model; --latex for its equations")
     m.add_argument("scenario", nargs="?", default="paper")
     m.add_argument("--latex", action="store_true")
+    g = sub.add_parser("codegen", help="standalone embedded C controllers (library, example)")
+    g.add_argument("scenario", nargs="?", default="paper", help="built-in name or YAML path")
+    g.add_argument("--out", metavar="DIR",
+                   help="output directory (default out/<scenario>/embedded)")
+    g.add_argument("--dt", type=float, metavar="H",
+                   help="smallest control period [s] (default: the scenario's step)")
+    g.add_argument("--horizon", type=float, metavar="T",
+                   help="time over which the memory-kernel error bound holds [s] (default 1e4)")
+    g.add_argument("--tol", type=float, help="relative error of the memory kernel (default 1e-6)")
     r = sub.add_parser("simulate", help="closed-loop simulation: trajectory.npz and plots")
     r.add_argument("scenario", nargs="?", default="paper", help="built-in name or YAML path")
     r.add_argument("--t-end", type=float, metavar="T", help="final time [s] (scenario's default)")
@@ -198,6 +271,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="DIR", help="output directory (default out/<scenario>)")
     r.add_argument("--save-every", type=int, metavar="K",
                    help="keep every K-th step (default: at most ~10 000 samples)")
+    rp = sub.add_parser("report", help="verification report: html, md, metrics.json, figures")
+    rp.add_argument("scenario", nargs="?", default="paper", help="built-in name or YAML path")
+    rp.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    rp.add_argument("--t-end", type=float, metavar="T",
+                    help="horizon of the simulations [s] (scenario's default; 1 with --quick)")
+    rp.add_argument("--quick", action="store_true",
+                    help="short horizons, few agents in the scaling sweep (for tests)")
+    rp.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     return p
 
 

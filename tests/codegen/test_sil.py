@@ -1,0 +1,31 @@
+"""Software in the loop: the closed loop with the compiled C controller equals the symbolic one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import fodesign
+
+simulate_mod = pytest.importorskip(
+    "fodesign.simulate", reason="fodesign.simulate (the closed-loop simulator) is not there yet"
+)
+
+
+@pytest.fixture(autouse=True)
+def _session_cache(cache_dir, monkeypatch):
+    # simulate(controller="c") calls codegen.compile_controller(scenario, i) with the default
+    # cache: point it at this session's directory
+    monkeypatch.setenv("FODESIGN_CACHE", str(cache_dir))
+
+
+@pytest.mark.parametrize(("name", "t_end"), [("paper", 0.3), ("repaired", 1.0)])
+def test_closed_loop_with_c_controller_equals_symbolic(name, t_end):
+    sc = fodesign.load_scenario(name)  # paper: before its escape at t = 0.326 s
+    sym = simulate_mod.simulate(sc, controller="symbolic", t_end=t_end)
+    c = simulate_mod.simulate(sc, controller="c", t_end=t_end)
+    assert sym.blowup is None and c.blowup is None
+    assert c.options["controller"] == "c" and c.y.shape == sym.y.shape
+    scale = np.maximum(np.max(np.abs(sym.y), axis=0), 1.0)
+    assert np.max(np.abs(c.y - sym.y) / scale) <= 1e-9
+    assert np.max(np.abs(c.controls - sym.controls)) <= 1e-9 * max(1.0, np.abs(sym.controls).max())

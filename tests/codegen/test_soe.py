@@ -1,0 +1,73 @@
+"""The sum-of-exponentials memory kernel: error bound, mode counts, special cases, validation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from codegen.soe import integrate_full, integrate_soe, kernel, soe_kernel
+
+
+@pytest.mark.parametrize("alpha", [0.15, 0.5, 0.85, 0.97])
+@pytest.mark.parametrize("tol", [1e-6, 1e-9])
+def test_relative_error_holds_on_an_independent_grid(alpha, tol):
+    soe = soe_kernel(alpha, dt_min=1e-3, horizon=1e4, tol=tol)
+    assert soe.rates[0] == 0.0 and np.all(np.diff(soe.rates) > 0) and np.all(soe.weights > 0)
+    # a grid the construction never saw: random points, plus both ends
+    rng = np.random.default_rng(0)
+    tau = np.concatenate([[1e-3, 1e4], 10 ** rng.uniform(-3, 4, 20_000)])
+    assert np.max(soe.relative_error(tau)) <= 1.05 * tol
+    assert soe.max_rel_error <= tol
+
+
+def test_modes_grow_with_log_of_the_range_not_with_time():
+    n = [soe_kernel(0.85, dt_min=1e-3, horizon=h, tol=1e-6).n_modes for h in (1e2, 1e4, 1e6)]
+    assert n[0] < n[1] < n[2] and n[2] - n[1] <= n[1] - n[0] + 2  # ~ constant per decade
+    assert n[2] < 80
+
+
+def test_alpha_one_is_plain_integration():
+    soe = soe_kernel(1.0, dt_min=1e-3, horizon=10.0)
+    assert soe.n_modes == 1 and soe.rates[0] == 0.0 and soe.weights[0] == 1.0
+    xs = integrate_soe(soe, lambda k, x: np.ones(1), [0.0], 0.01, 100)
+    assert xs[-1, 0] == pytest.approx(1.0, rel=1e-13)
+
+
+def test_mirror_integrators_agree_with_each_other():
+    alpha = 0.6
+    soe = soe_kernel(alpha, dt_min=1e-2, horizon=100.0, tol=1e-9)
+    rhs = lambda k, x: np.cos(0.01 * k) - x  # noqa: E731
+    full = integrate_full(alpha, rhs, [0.3, -1.0], 1e-2, 800)
+    fast = integrate_soe(soe, rhs, [0.3, -1.0], 1e-2, 800)
+    assert np.max(np.abs(full - fast)) <= 1e-9 * 8.0**alpha / math.gamma(alpha + 1) * 2
+    # first step of the rule: x1 = x0 + dt^alpha / Gamma(alpha + 1) f0
+    assert full[1, 0] == pytest.approx(0.3 + 1e-2**alpha / math.gamma(1 + alpha) * 0.7)
+
+
+def test_exact_kernel():
+    assert kernel(0.5, 4.0) == pytest.approx(0.5 / math.sqrt(math.pi))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"alpha": 0.0, "dt_min": 1e-3, "horizon": 1.0}, "alpha"),
+        ({"alpha": 1.5, "dt_min": 1e-3, "horizon": 1.0}, "alpha"),
+        ({"alpha": 0.5, "dt_min": 0.0, "horizon": 1.0}, "dt_min"),
+        ({"alpha": 0.5, "dt_min": 1.0, "horizon": 0.5}, "horizon"),
+        ({"alpha": 0.5, "dt_min": 1e-3, "horizon": 1.0, "tol": 0.5}, "tol"),
+        ({"alpha": 0.5, "dt_min": 1e-3, "horizon": math.inf}, "horizon"),
+        ({"alpha": True, "dt_min": 1e-3, "horizon": 1.0}, "alpha"),
+    ],
+)
+def test_invalid_arguments_name_the_field(kwargs, field):
+    alpha = kwargs.pop("alpha")
+    with pytest.raises(ValueError, match=f"^{field}: expected"):
+        soe_kernel(alpha, **kwargs)
+
+
+def test_unknown_keyword_rejected():
+    with pytest.raises(TypeError):
+        soe_kernel(0.5, dt_min=1e-3, horizon=1.0, atol=1e-6)  # type: ignore[call-arg]
