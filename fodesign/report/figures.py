@@ -52,10 +52,19 @@ def plot_follower_states(traj, component: int):
     lay = traj.layout
     if not 0 <= component < lay.n_state:
         raise ValueError(f"component: expected 0..{lay.n_state - 1}, got {component!r}")
+    fig, ax = plt.subplots(figsize=(8, 4.2), layout="constrained")
+    _draw_follower_states(ax, traj, component)
+    ax.set_title(_title(traj, f"component {component + 1}"), fontsize=9)
+    ax.legend(fontsize=7, ncol=2, loc="best")
+    return fig
+
+
+def _draw_follower_states(ax, traj, component: int) -> None:
+    """Leaders' hull band, leaders (dashed) and followers of one component on ``ax``."""
+    lay = traj.layout
     sl = _stride(traj)
     t = traj.t[sl]
     F, L = traj.followers[sl, :, component], traj.leaders[sl, :, component]
-    fig, ax = plt.subplots(figsize=(8, 4.2), layout="constrained")
     ax.fill_between(t, L.min(axis=1), L.max(axis=1), color="tab:blue", alpha=0.12,
                     label="leaders' hull (projection)")  # fmt: skip
     for k, nm in enumerate(lay.leader_names):
@@ -64,10 +73,7 @@ def plot_follower_states(traj, component: int):
         ax.plot(t, F[:, i], lw=1.0, label=nm)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"$s_{{i{component + 1}}}$")
-    ax.set_title(_title(traj, f"component {component + 1}"), fontsize=9)
-    ax.legend(fontsize=7, ncol=2, loc="best")
     _decorate(ax, traj)
-    return fig
 
 
 def plot_observer_error(traj):
@@ -155,3 +161,167 @@ def write_simulation_figures(traj, out_dir: str | Path) -> list[Path]:
         if fig is not None:
             written += save_figure(fig, out_dir, stem)
     return written
+
+
+# ----------------------------------------------------------------------------- report figures
+#: One colour per controller of the comparison, and for the paper's values.
+CONTROLLER_COLORS = {"proposed": "tab:blue", "PID": "tab:orange", "type-1 fuzzy": "tab:green",
+                     "paper": "0.55"}  # fmt: skip
+
+
+def render_figure(fig, *, dpi: int = 130) -> tuple[bytes, bytes]:
+    """``fig`` as PNG and SVG bytes (for embedding); closes it."""
+    import io
+
+    png, svg = io.BytesIO(), io.BytesIO()
+    fig.savefig(png, format="png", dpi=dpi)
+    fig.savefig(svg, format="svg")
+    plt.close(fig)
+    return png.getvalue(), svg.getvalue()
+
+
+def plot_states_panels(traj, *, zoom: float = 2.0):
+    """All state components of the followers against the leaders' hull, one panel each
+    (Figs. 5-7 without faults, 8-10 with faults, in one figure).
+
+    When the record is longer than ``5 * zoom`` seconds, a left column repeats the first
+    ``zoom`` seconds, where the followers enter the hull.
+    """
+    lay = traj.layout
+    t_last = float(traj.t[-1])
+    zoomed = zoom > 0 and t_last > 5 * zoom
+    cols = 2 if zoomed else 1
+    fig, axes = plt.subplots(lay.n_state, cols, figsize=(11 if zoomed else 8, 2.4 * lay.n_state),
+                             sharex="col", layout="constrained", squeeze=False,
+                             gridspec_kw={"width_ratios": [1, 2.2] if zoomed else [1]})  # fmt: skip
+    for k in range(lay.n_state):
+        for c in range(cols):
+            ax = axes[k, c]
+            _draw_follower_states(ax, traj, k)
+            if zoomed and c == 0:
+                ax.set_xlim(float(traj.t[0]), zoom)
+            if c > 0:
+                ax.set_ylabel("")
+            if k < lay.n_state - 1:
+                ax.set_xlabel("")
+    axes[0, -1].legend(fontsize=7, ncol=lay.n_followers + lay.n_leaders + 1, loc="upper right")
+    faults = "with faults" if traj.options.get("faults", True) else "without faults"
+    what = f"follower states against the leaders, {faults}"
+    if zoomed:
+        axes[0, 0].set_title(f"first {zoom:g} s", fontsize=9)
+        axes[0, 1].set_title(_title(traj, what), fontsize=9)
+    else:
+        axes[0, 0].set_title(_title(traj, what), fontsize=9)
+    return fig
+
+
+def plot_containment_errors(runs, *, band: float | None = None):
+    """Worst containment error ``max_i dist(s_i, Co{v_k})`` of several runs (log scale).
+
+    ``runs``: sequence of ``(label, trajectory)``; a blow-up ends its line with a cross.
+    """
+    fig, ax = plt.subplots(figsize=(8, 3.8), layout="constrained")
+    t_max = 0.0
+    for label, traj in runs:
+        sl = _stride(traj)
+        err = traj.containment_error.max(axis=1)[sl]
+        color = CONTROLLER_COLORS.get(label.split(",")[0])
+        ls = ":" if "without" in label else "-"
+        (line,) = ax.semilogy(traj.t[sl], np.where(err > 0, err, np.nan), lw=1.0, ls=ls,
+                              color=color, label=label)  # fmt: skip
+        if traj.blowup is not None:
+            ax.plot(traj.t[-1], max(float(err[-1]), 1e-12), "x", color=line.get_color(), ms=8)
+        t_max = max(t_max, float(traj.t[-1]))
+    if band is not None:
+        ax.axhline(band, color="k", lw=0.8, ls="--", label=f"band {band:g}")
+    if runs:
+        _decorate(ax, runs[0][1])
+        ax.set_xlim(0.0, max(t_max, 1e-3))
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(r"$\max_i\ \mathrm{dist}(s_i, \mathrm{Co}\{v_k\})$")
+    ax.set_title("worst containment error (x: blow-up)", fontsize=9)
+    ax.legend(fontsize=7, ncol=2, loc="best")
+    return fig
+
+
+def plot_metric_bars(rows, columns, *, title: str = ""):
+    """Ours beside the paper's, one panel per metric (Table 3 and Fig. 15 as bars).
+
+    ``rows``: :func:`fodesign.report.tables.comparison_rows`; ``columns``: (key, header, unit).
+    A run that blew up has no bar of its own: a red cross marks it.
+    """
+    fig, axes = plt.subplots(1, len(columns), figsize=(3.4 * len(columns), 3.9),
+                             layout="constrained", squeeze=False)  # fmt: skip
+    short = {"type-1 fuzzy": "type-1"}
+    labels = [f"{short.get(r['controller'], r['controller'])}\n"
+              f"{'faults' if r['faults'] else 'no faults'}" for r in rows]  # fmt: skip
+    x = np.arange(len(rows))
+    w = 0.38
+    for ax, (key, header, unit) in zip(axes[0], columns, strict=True):
+        ours = [r[key]["ours"] for r in rows]
+        ref = [r[key]["paper"] for r in rows]
+        colors = [CONTROLLER_COLORS.get(r["controller"], "tab:blue") for r in rows]
+        ax.bar(x - w / 2, ref, w, color=CONTROLLER_COLORS["paper"], label="paper")
+        vals = [v if (v is not None and np.isfinite(v)) else 0.0 for v in ours]
+        ax.bar(x + w / 2, vals, w, color=colors, label="ours")
+        top = max([v for v in vals + list(ref) if v is not None] + [1e-12])
+        for xi, r, v in zip(x, rows, ours, strict=True):
+            if not r["completed"]:
+                ax.plot(xi + w / 2, 0.04 * top, "x", color="red", ms=9, mew=2)
+            elif v is None:
+                ax.text(xi + w / 2, 0.02 * top, "n/a", ha="center", fontsize=7, rotation=90)
+            elif not np.isfinite(v):
+                ax.text(xi + w / 2, 0.02 * top, "∞", ha="center", fontsize=9)
+            elif v == 0:
+                ax.text(xi + w / 2, 0.01 * top, "0", ha="center", fontsize=7)
+        ax.set_xticks(x, labels, fontsize=6.2)
+        ax.set_title(f"{header}" + (f" [{unit}]" if unit else ""), fontsize=9)
+        ax.grid(True, axis="y", lw=0.3, alpha=0.5)
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles[:2], ["paper", "ours"], fontsize=7, loc="outside upper right", ncol=2)
+    fig.suptitle((title + ": " if title else "") + "ours beside the paper's values "
+                 "(x: the run blew up)", fontsize=9)  # fmt: skip
+    return fig
+
+
+def plot_runtime_scaling(sweep):
+    """Solver wall time against the number of followers with its linear fit (Fig. 12)."""
+    q = np.asarray(sweep["followers"], dtype=float)
+    wall = np.asarray(sweep["wall_time"], dtype=float)
+    fit = sweep["fit"]
+    fig, ax = plt.subplots(figsize=(7, 3.8), layout="constrained")
+    ax.bar(q, wall, width=0.6 * np.min(np.diff(q)) if len(q) > 1 else 1.0, color="tab:blue",
+           alpha=0.25, label="measured (bars)")  # fmt: skip
+    ax.plot(q, wall, "o", color="tab:blue", label="measured")
+    qq = np.linspace(0, q.max() * 1.05, 50)
+    ax.plot(qq, fit["slope"] * qq + fit["intercept"], "--", color="k",
+            label=f"linear fit: {fit['slope'] * 1e3:.3g} ms/follower, R² = {fit['r2']:.4f}")
+    ax.set_xlabel(f"followers Q (+{sweep['agents'][0] - sweep['followers'][0]} leaders)")
+    ax.set_ylabel("solver wall time [s]")
+    ax.set_title(f"runtime vs agents: {sweep['base']} copies, {sweep['t_end']:g} s horizon, "
+                 f"h = {sweep['step']:g} s", fontsize=9)  # fmt: skip
+    ax.set_xlim(0, q.max() * 1.05)
+    ax.set_ylim(0, None)
+    ax.grid(True, lw=0.3, alpha=0.5)
+    ax.legend(fontsize=7, loc="upper left")
+    return fig
+
+
+def plot_leader_divergence(results):
+    """``ln |delta(t)|`` of nearby leader trajectories, one panel per order (chaos test)."""
+    results = [r for r in results if r is not None]
+    fig, axes = plt.subplots(1, len(results), figsize=(4.6 * len(results), 3.6),
+                             layout="constrained", squeeze=False)  # fmt: skip
+    for ax, res in zip(axes[0], results, strict=True):
+        st = max(1, int(np.ceil(len(res.t) / MAX_POINTS)))
+        for m, s in enumerate(res.starts):
+            ax.plot(res.t[::st], res.log_separation[::st, m] / np.log(10), lw=0.9,
+                    label=f"{s.leader} start {m + 1}: λ = {s.exponent:+.3f}/s")
+        ax.axhline(np.log10(res.delta0), color="k", lw=0.6, ls=":")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(r"$\log_{10} |\delta(t)|$")
+        ax.set_title(f"order α = {res.alpha:g}: largest λ = {res.largest_exponent:+.3f}/s",
+                     fontsize=9)
+        ax.grid(True, lw=0.3, alpha=0.5)
+        ax.legend(fontsize=6, loc="best")
+    return fig
