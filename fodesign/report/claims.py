@@ -128,8 +128,11 @@ def _p_claim(sc: Scenario, inp: ClaimInputs) -> Outcome:
     ours = lyap.get("P")
     want = np.asarray(paper.P)
     if ours is None or np.asarray(ours).shape != want.shape:
-        return Outcome(None, "not checkable",
-                       f"no {want.shape[0]}x{want.shape[0]} Lyapunov P for this topology")
+        return Outcome(
+            None,
+            "not checkable",
+            f"no {want.shape[0]}x{want.shape[0]} Lyapunov P for this topology",
+        )
     ours = np.asarray(ours, dtype=float)
     om1 = np.asarray(inp.checks[sc.name]["topology"]["omega1"], dtype=float)
     dev = float(np.max(np.abs(ours - want)))
@@ -168,8 +171,9 @@ def _rho_claim(key: str, claimed: float) -> Callable[[Scenario, ClaimInputs], Ou
               f"lmi.lipschitz_bound): attained lower bound {_f(lo)} at {worst}, rigorous upper "
               f"{_f(hi)}{extra}")  # fmt: skip
         if lo > claimed + slack:
-            return Outcome(lo, "refuted", ev + f"; {_f(lo)} > {claimed}: no valid constant is"
-                           f" {claimed}")
+            return Outcome(
+                lo, "refuted", ev + f"; {_f(lo)} > {claimed}: no valid constant is {claimed}"
+            )
         if math.isfinite(hi) and hi <= claimed + slack:
             return Outcome(hi, "holds", ev)
         return Outcome(lo, "not reproduced", ev + "; bounds bracket the claim")
@@ -220,12 +224,20 @@ def _window_positive(sc: Scenario, inp: ClaimInputs) -> Outcome:
     neg = [f for f, v in d.items() if _num(v["window"]["sampled_lower"]) < 0]
     ev = f"inf of τᵢ(t) over t ≥ 0 and followers = {_f(lo)}"
     if neg:
-        return Outcome(lo, "refuted", ev + f"; negative for {', '.join(neg)}: the window "
-                       "[t - tau, t] reaches into the future")
+        return Outcome(
+            lo,
+            "refuted",
+            ev + f"; negative for {', '.join(neg)}: the window "
+            "[t - tau, t] reaches into the future",
+        )
     if lo > 0:
         return Outcome(lo, "holds", ev)
-    return Outcome(lo, "holds", ev + "; tau >= 0, = 0 only at isolated times or as t -> inf "
-                   "(a window of zero length, harmless)")
+    return Outcome(
+        lo,
+        "holds",
+        ev + "; tau >= 0, = 0 only at isolated times or as t -> inf "
+        "(a window of zero length, harmless)",
+    )
 
 
 def _table2_claim(sc: Scenario, inp: ClaimInputs) -> Outcome:
@@ -260,10 +272,12 @@ def _chaos_claim(sc: Scenario, inp: ClaimInputs) -> Outcome:
     eqs = [s for s in fr.starts if s.equilibrium]
     stable = [s for s in eqs if s.matignon_margin_deg is not None and s.matignon_margin_deg > 0]
     ratio = max(s.ratio for s in fr.starts)
-    ev = (f"divergence of {len(fr.starts)} pairs of leader trajectories, delta0 = "
-          f"{fr.delta0:g}, {fr.t_end:g} s, h = {fr.step:g}, no renormalisation (memory): "
-          f"largest finite-time exponent {lam:+.3f}/s, max |delta(T)|/delta0 = {ratio:.2g}; "
-          f"{len(eqs)}/{len(fr.starts)} end at equilibria, {len(stable)} Matignon-stable")
+    ev = (
+        f"divergence of {len(fr.starts)} pairs of leader trajectories, delta0 = "
+        f"{fr.delta0:g}, {fr.t_end:g} s, h = {fr.step:g}, no renormalisation (memory): "
+        f"largest finite-time exponent {lam:+.3f}/s, max |delta(T)|/delta0 = {ratio:.2g}; "
+        f"{len(eqs)}/{len(fr.starts)} end at equilibria, {len(stable)} Matignon-stable"
+    )
     if eqs and stable:
         ev += f" (margin {min(s.matignon_margin_deg for s in stable):.1f} deg)"
     if it is not None:
@@ -287,8 +301,11 @@ def _perf(controller: str, faults: bool, metric: str, claimed: float, how: str):
         value = m[metric]
         if value is None:
             win = fault_window(sc)
-            why = ("no fault window in this run" if win is None or not faults else
-                   f"horizon {rec['t_end']:g} s ends before the fault onset {win[0]:g} s")
+            why = (
+                "no fault window in this run"
+                if win is None or not faults
+                else f"horizon {rec['t_end']:g} s ends before the fault onset {win[0]:g} s"
+            )
             return Outcome(None, "not checkable", f"{tag}: {why}")
         ev = f"{tag}: {how.format(**_fmt_metrics(m))}"
         if not math.isfinite(value):
@@ -369,11 +386,15 @@ def _per_update(sc: Scenario, inp: ClaimInputs) -> Outcome:
         return Outcome(None, "not checkable", "not timed")
     per = pu["per_follower"]
     mean = float(np.mean(list(per.values())))
-    ev = (f"{pu['backend']} controller: {mean * 1e6:.2f} us per follower call, "
-          f"{pu['per_update'] * 1e6:.2f} us per update of all {len(per)} followers ({pu['how']})")
+    ev = (
+        f"{pu['backend']} controller: {mean * 1e6:.2f} us per follower call, "
+        f"{pu['per_update'] * 1e6:.2f} us per update of all {len(per)} followers ({pu['how']})"
+    )
     if inp.step_time:
-        ev += "; whole simulator step (Python solver + fractional memory), completed runs: " + \
-            ", ".join(f"{k} {v * 1e3:.3g} ms" for k, v in inp.step_time.items())
+        ev += (
+            "; whole simulator step (Python solver + fractional memory), completed runs: "
+            + ", ".join(f"{k} {v * 1e3:.3g} ms" for k, v in inp.step_time.items())
+        )
     return Outcome(pu["per_update"], "holds" if pu["per_update"] < paper.PER_UPDATE else
                    "not reproduced", ev)  # fmt: skip
 
@@ -384,10 +405,12 @@ def _linear(sc: Scenario, inp: ClaimInputs) -> Outcome:
         return Outcome(None, "not checkable", "fewer than 3 network sizes timed")
     fit = sw["fit"]
     q = sw["followers"]
-    ev = (f"solver wall time of {sw['base']} copies, Q = {q[0]}..{q[-1]} followers, "
-          f"{sw['t_end']:g} s horizon: {fit['slope'] * 1e3:.3g} ms per follower + "
-          f"{fit['intercept']:.3g} s, R^2 = {fit['r2']:.4f}, log-log exponent "
-          f"{fit['exponent']:.2f} (rule: R^2 >= {MIN_R2}, exponent <= {SUPERLINEAR})")
+    ev = (
+        f"solver wall time of {sw['base']} copies, Q = {q[0]}..{q[-1]} followers, "
+        f"{sw['t_end']:g} s horizon: {fit['slope'] * 1e3:.3g} ms per follower + "
+        f"{fit['intercept']:.3g} s, R^2 = {fit['r2']:.4f}, log-log exponent "
+        f"{fit['exponent']:.2f} (rule: R^2 >= {MIN_R2}, exponent <= {SUPERLINEAR})"
+    )
     if not all(sw["completed"]):
         return Outcome(fit["r2"], "not checkable", ev + "; some sizes blew up")
     ok = fit["r2"] >= MIN_R2 and fit["exponent"] <= SUPERLINEAR
@@ -398,6 +421,7 @@ def _linear(sc: Scenario, inp: ClaimInputs) -> Outcome:
 #: (id, section, statement, paper value, unit, rule, evaluator, depends on the scenario)
 def _specs() -> list[tuple]:
     t3 = paper.TABLE3
+    ff, fy = paper.FAULT_FREE, paper.FAULTY
     specs = [
         ("P", "5.1", "P solves PΩ₁ + Ω₁ᵀP = I (printed to 4 decimals)",
          "printed 5x5 P", "", "max |P_paper - P| <= 5e-5", _p_claim, True),
@@ -424,39 +448,42 @@ def _specs() -> list[tuple]:
         ("table2_ranges", "5.1, Table 2",
          "ranges [a − 3σ, a + 3σ] of the sets, within [−65, 65]", "Table 2", "",
          "exact arithmetic, sets as in section 5.1", _table2_claim, True),
-        ("rmse_fault_free", "5.2", "fault-free RMSE 0.028", paper.FAULT_FREE["rmse"], "",
-         "at most x1.1", _perf("proposed", False, "rmse", 0.028, _HOW["rmse"]), True),
-        ("settling_fault_free", "5.2", "fault-free settling time 1.2 s",
-         paper.FAULT_FREE["settling_time"], "s", "at most x1.1",
-         _perf("proposed", False, "settling_time", 1.2, _HOW["settling_time"]), True),
-        ("overshoot_fault_free", "5.2", "fault-free peak overshoot 2.1 %",
-         paper.FAULT_FREE["overshoot_percent"], "%", "at most x1.1",
-         _perf("proposed", False, "overshoot_percent", 2.1, _HOW["overshoot_percent"]), True),
-        ("rmse_faulty", "5.2", "RMSE under faults, delays, nonlinearities 0.065",
-         paper.FAULTY["rmse"], "", "at most x1.1",
-         _perf("proposed", True, "rmse", 0.065, _HOW["rmse"]), True),
-        ("settling_faulty", "5.2", "settling time under faults 2.1 s",
-         paper.FAULTY["settling_time"], "s", "at most x1.1",
-         _perf("proposed", True, "settling_time", 2.1, _HOW["settling_time"]), True),
-        ("overshoot_faulty", "5.2", "peak overshoot under faults 7.5 %",
-         paper.FAULTY["overshoot_percent"], "%", "at most x1.1",
-         _perf("proposed", True, "overshoot_percent", 7.5, _HOW["overshoot_percent"]), True),
-        ("fault_degradation", "5.2", "faults raise RMSE, settling time and overshoot",
-         "3 of 3 increase", "", "all three increase", _degradation, True),
-        ("rejection_time", "abstract, Table 3", "disturbance rejection within 0.8 s",
-         t3["proposed"]["rejection_onset"], "s", "at most x1.1",
-         _perf("proposed", True, "rejection_onset", 0.8, _HOW["rejection_onset"]), True),
-        ("observer_convergence", "5.2, Fig. 14", "observer error converges within ≈ 1.9 s",
-         paper.OBSERVER_CONVERGENCE, "s", "at most x1.1",
-         _perf("proposed", True, "observer_convergence", 1.9, _HOW["observer_convergence"]),
-         True),
     ]  # fmt: skip
+    # the proposed method's performance claims: (id, section, statement, faults, metric, value)
+    perf = [
+        ("rmse_fault_free", "5.2", "fault-free RMSE", False, "rmse", ff),
+        ("settling_fault_free", "5.2", "fault-free settling time", False, "settling_time", ff),
+        ("overshoot_fault_free", "5.2", "fault-free peak overshoot", False,
+         "overshoot_percent", ff),
+        ("rmse_faulty", "5.2", "RMSE under faults, delays, nonlinearities", True, "rmse", fy),
+        ("settling_faulty", "5.2", "settling time under faults", True, "settling_time", fy),
+        ("overshoot_faulty", "5.2", "peak overshoot under faults", True, "overshoot_percent", fy),
+        ("rejection_time", "abstract, Table 3", "disturbance rejection within", True,
+         "rejection_onset", t3["proposed"]),
+        ("observer_convergence", "5.2, Fig. 14", "observer error converges within ≈", True,
+         "observer_convergence", {"observer_convergence": paper.OBSERVER_CONVERGENCE}),
+    ]  # fmt: skip
+    units = {"rmse": "", "overshoot_percent": "%"}
+    for cid, section, text, faults, metric, source in perf:
+        value, unit = source[metric], units.get(metric, "s")
+        specs.append((
+            cid, section, f"{text} {value:g}{unit and ' ' + unit}", value, unit, "at most x1.1",
+            _perf("proposed", faults, metric, value, _HOW[metric]), True,
+        ))  # fmt: skip
+    specs.append((
+        "fault_degradation", "5.2", "faults raise RMSE, settling time and overshoot",
+        "3 of 3 increase", "", "all three increase", _degradation, True,
+    ))  # fmt: skip
     for ctrl, tag in (("PID", "pid"), ("type-1 fuzzy", "type1")):
         for metric, label, unit in (("rmse", "RMSE", ""), ("settling_time", "settling time", "s"),
                                     ("overshoot_percent", "overshoot", "%"),
                                     ("rejection_onset", "rejection time", "s")):  # fmt: skip
-            short = {"rmse": "rmse", "settling_time": "settling",
-                     "overshoot_percent": "overshoot", "rejection_onset": "rejection"}[metric]
+            short = {
+                "rmse": "rmse",
+                "settling_time": "settling",
+                "overshoot_percent": "overshoot",
+                "rejection_onset": "rejection",
+            }[metric]
             value = t3[ctrl][metric]
             specs.append((
                 f"{tag}_{short}", "5.2, Table 3", f"{ctrl} {label} {value:g}{unit and ' ' + unit}",
