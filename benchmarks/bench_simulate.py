@@ -11,10 +11,18 @@ instead of the Lorenz system) and small initial states, so that e^{s1}, s1^2, s1
 followers stay moderate. The closed loop has the same 206 states and the same CasADi graph
 sizes as the paper's.
 
-Prints: the symbolic path's wall time and its split (inside the CasADi right-hand side vs the
-solver), the per-follower callable path (follower_controller wrapped with casadi_controller:
-the interface a compiled C controller goes through) and, when ``codegen`` is importable, the
-compiled-C path and the symbolic / C wall-time ratio.
+Prints: the symbolic path's wall time (median of ``--repeat`` runs, with the CPU time: the
+machine is shared, and wall minus CPU is time spent waiting for a core) and its split by part,
+measured in the same run: the history sums alone (the same solver with a constant f), the delay
+buffers on top (sampling d(t), tau(t) on the grid, y(t-d) lookups, running integral of g and
+the g calls), the CasADi right-hand side (calls x the per-call time) and the rest (time loop,
+PECE arithmetic).  Then the per-follower callable path (follower_controller wrapped with
+casadi_controller: the interface a compiled C controller goes through) and, when ``codegen``
+is importable, the compiled-C path and the symbolic / C wall-time ratio.
+
+For reference (not measured here): before the delay terms were precomputed on the grid and the
+FFT squares moved to reused scratch arrays, the 50 s run took 17-19 s in the solver (history
+sums 3-4 s, delay buffers +8-13 s); the trajectories are bit-for-bit the same.
 """
 
 from __future__ import annotations
@@ -56,35 +64,62 @@ def benign_scenario(t_end: float = 50.0, step: float = 1e-3):
     return scenario_from_data(data, source=yaml.safe_dump(data, sort_keys=False))
 
 
-def run(label, scenario, **kw):
-    t0 = time.perf_counter()
-    tr = fodesign.simulate(scenario, **kw)
-    total = time.perf_counter() - t0
+def clock(fn):
+    """(wall, cpu, result) of one call."""
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return time.perf_counter() - w, time.process_time() - c, out
+
+
+def run(label, scenario, repeat=1, **kw):
+    walls, cpus, totals = [], [], []
+    for _ in range(repeat):
+        c0 = time.process_time()
+        total, _, tr = clock(lambda: fodesign.simulate(scenario, **kw))
+        walls.append(tr.wall_time)
+        cpus.append(time.process_time() - c0)
+        totals.append(total)
     st = tr.options["solver_stats"]
     status = "finite" if tr.blowup is None else tr.blowup.message
-    print(f"{label:34s} solver {tr.wall_time:7.2f} s  total {total:7.2f} s  "
-          f"({tr.wall_time / max(st['steps'], 1) * 1e6:6.1f} us/step, {st['f_evals']} f evals) "
-          f"{status}")
-    return tr
+    wall = float(np.median(walls))
+    more = (f" (median of {repeat}: solver min {min(walls):.2f} max {max(walls):.2f}; "
+            f"whole simulate cpu {np.median(cpus):.2f} s)") if repeat > 1 else ""
+    print(f"{label:34s} solver {wall:7.2f} s  total {np.median(totals):7.2f} s  "
+          f"({wall / max(st['steps'], 1) * 1e6:6.1f} us/step, {st['f_evals']} f evals) "
+          f"{status}{more}")
+    return tr, wall
 
 
-def split_solver_time(sc, model, t_end, h) -> None:
-    """The same solver run with a constant f: history sums alone, then with the delay buffers."""
+def split_solver_time(sc, model, t_end, h, solver_wall, rhs_time, repeat=1) -> None:
+    """The same solver with a constant f: history sums alone, then with the delay buffers."""
     from fodesign.fde import solve
+    from fodesign.fde.grid import sample
+    from fodesign.fde.solve import _steps
     from fodesign.simulate import _network_companions
 
     y0, alpha = np.asarray(model.y0), np.asarray(model.alpha)
     const = np.zeros(len(y0))
-    t0 = time.perf_counter()
-    solve(lambda t, y: const, y0, alpha, t_end, h)
-    t_hist = time.perf_counter() - t0
     delay, window, g = _network_companions(model)
-    t0 = time.perf_counter()
-    solve(lambda t, y, yd, z: const, y0, alpha, t_end, h, delay=delay, window=window, g=g,
-          window_policy=sc.simulation.window_policy)
-    t_aux = time.perf_counter() - t0
-    print(f"  same solver with a constant f: history sums {t_hist:.2f} s; with the delay "
-          f"buffers (y(t-d), running integral, g) {t_aux:.2f} s")
+    n_rows = _steps(t_end, h) + 1
+    hist, aux, samp = [], [], []
+    for _ in range(repeat):
+        hist.append(clock(lambda: solve(lambda t, y: const, y0, alpha, t_end, h))[:2])
+        aux.append(clock(lambda: solve(
+            lambda t, y, yd, z: const, y0, alpha, t_end, h, delay=delay, window=window, g=g,
+            window_policy=sc.simulation.window_policy))[:2])
+        samp.append(clock(lambda: (
+            sample(delay, h, n_rows, len(y0), "delay"),
+            sample(window, h, n_rows, len(y0), "window", sc.simulation.window_policy)))[0])
+    t_hist = float(np.median([w for w, _ in hist]))
+    t_aux = float(np.median([w for w, _ in aux])) - t_hist
+    rest = solver_wall - t_hist - t_aux - rhs_time
+    print(f"  same solver with a constant f: history sums {t_hist:.2f} s (cpu "
+          f"{np.median([c for _, c in hist]):.2f}); with the delay buffers (y(t-d), running "
+          f"integral, g) {t_hist + t_aux:.2f} s (cpu {np.median([c for _, c in aux]):.2f})")
+    print(f"  per part of the {solver_wall:.2f} s: history sums {t_hist:.2f} | delay buffers "
+          f"{t_aux:.2f} (of which sampling d, tau on the grid "
+          f"{np.median(samp):.3f}) | CasADi rhs ~{rhs_time:.2f} | "
+          f"rest (loop, PECE, f wrapper) {rest:.2f}")
 
 
 def main() -> None:
@@ -94,6 +129,8 @@ def main() -> None:
     ap.add_argument("--callables-t-end", type=float, default=5.0,
                     help="horizon of the (slower) per-follower callable path")
     ap.add_argument("--trapezoid", action="store_true", help="also time method='trapezoid'")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of the main measurement (medians are printed)")
     args = ap.parse_args()
     print(f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
     sc = benign_scenario(args.t_end, args.step)
@@ -111,20 +148,20 @@ def main() -> None:
     print(f"network rhs ({model.layout.size} states): {per_call * 1e6:.1f} us per buffered call")
 
     fodesign.simulate(sc, t_end=0.01)  # warm-up
-    tr = run(f"symbolic pece T={args.t_end:g}", sc)
+    tr, wall = run(f"symbolic pece T={args.t_end:g}", sc, repeat=args.repeat)
     evals = tr.options["solver_stats"]["f_evals"]
     print(f"  ~{per_call * evals:.2f} s of it inside the CasADi rhs ({evals} calls), the rest is "
           "the solver (history sums, delay interpolation, distributed-delay integral)")
     print(f"  final max containment error {tr.containment_error[-1].max():.3g}, "
           f"max |u| {np.abs(tr.controls).max():.3g}")
-    split_solver_time(sc, model, args.t_end, args.step)
+    split_solver_time(sc, model, args.t_end, args.step, wall, per_call * evals, args.repeat)
     if args.trapezoid:
         run(f"symbolic trapezoid T={args.t_end:g}", sc, method="trapezoid")
 
     tc = args.callables_t_end
     ctrls = [casadi_controller(follower_controller(sc, i)) for i in range(sc.n_followers)]
-    ts = run(f"symbolic pece T={tc:g}", sc, t_end=tc)
-    tcb = run(f"callables pece T={tc:g}", sc, t_end=tc, controller=ctrls)
+    ts, _ = run(f"symbolic pece T={tc:g}", sc, t_end=tc)
+    tcb, _ = run(f"callables pece T={tc:g}", sc, t_end=tc, controller=ctrls)
     print(f"  callables / symbolic wall time: {tcb.wall_time / ts.wall_time:.2f}; "
           f"max |difference| {np.abs(tcb.y - ts.y).max():.2e}")
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repo's codegen package
@@ -134,7 +171,7 @@ def main() -> None:
         print("compiled C controller: codegen not importable, skipped")
         return
     try:
-        tcc = run(f"C controller pece T={tc:g}", sc, t_end=tc, controller="c")
+        tcc, _ = run(f"C controller pece T={tc:g}", sc, t_end=tc, controller="c")
     except Exception as exc:  # report, do not hide, a broken codegen
         print(f"compiled C controller failed: {type(exc).__name__}: {exc}")
         return

@@ -107,6 +107,28 @@ class _Buffered:
         return self.res
 
 
+#: Rows per mapped call when a Function is evaluated over saved trajectories (bounded maps:
+#: building a T-wide map and converting T-wide DMs cost more than the evaluation itself).
+MAP_CHUNK = 4096
+
+
+def _map_rows(fn: ca.Function, rows: Sequence[np.ndarray], out: int = 0) -> np.ndarray:
+    """Output ``out`` of ``fn`` at each row of its inputs ``rows[k]`` (T, nnz_k): (T, size)."""
+    T = len(rows[0])
+    chunk = max(1, min(T, MAP_CHUNK))
+    call = _Buffered(fn.map(chunk))
+    res = np.empty((T, call.res[out].size // chunk))
+    for a in range(0, T, chunk):
+        b = min(T, a + chunk)
+        # column-major (nnz, chunk) map inputs are the rows, C-ordered; the last chunk is
+        # padded with its last row (those columns are discarded)
+        args = [np.concatenate([r[a:b], np.repeat(r[b - 1 : b], chunk - (b - a), axis=0)])
+                if b - a < chunk else r[a:b] for r in rows]
+        res[a:b] = call(*[np.ascontiguousarray(x).ravel() for x in args])[out].reshape(
+            chunk, -1)[: b - a]
+    return res
+
+
 class _CasadiController:
     """A CasADi controller Function called with named keyword inputs, returning named outputs."""
 
@@ -548,7 +570,8 @@ class _Loop:
 
 
 def _time_function(fn: ca.Function, has: np.ndarray) -> Callable | None:
-    """``t -> d(t)`` or ``tau(t)`` (per component), cached on ``t`` (pece asks twice per step)."""
+    """``t -> d(t)`` or ``tau(t)`` (per component), cached on ``t``, with ``.grid(ts)``: the values
+    at many times in one mapped call (the solver samples the whole grid before its loop)."""
     if not np.any(has):
         return None
     call = _Buffered(fn)
@@ -560,6 +583,17 @@ def _time_function(fn: ca.Function, has: np.ndarray) -> Callable | None:
             cache["t"] = t
         return cache["v"]
 
+    maps: dict[int, _Buffered] = {}
+
+    def grid(ts: np.ndarray) -> np.ndarray:
+        # the solver samples d(t), tau(t) on the whole grid: one mapped call per chunk of times
+        # (column-major (dim, n) output = row-major (n, dim))
+        n = len(ts)
+        if n not in maps:
+            maps[n] = _Buffered(fn.map(n))
+        return maps[n](ts)[0].reshape(n, -1).copy()
+
+    value.grid = grid  # type: ignore[attr-defined]  (fodesign.fde.solve looks for it)
     return value
 
 
@@ -624,9 +658,8 @@ def _proposed_controls(scenario: Scenario, model: NetworkModel, callables=None):
             U = np.empty((len(t), q, n))
             for i, fn in enumerate(funs):
                 cols = gather(t, Y, i)
-                fmap = fn.map(len(t))
-                out = fmap(**{k: ca.DM(v.T) for k, v in cols.items()})
-                U[:, i, :] = np.asarray(out["u"]).T
+                U[:, i, :] = _map_rows(fn, [cols[k] for k in fn.name_in()],
+                                       fn.name_out().index("u"))
             return U
 
         return controls
@@ -698,7 +731,7 @@ def _baseline_loop(scenario: Scenario, baseline, faults: bool, method: str) -> _
 
     def controls(t: np.ndarray, Y: np.ndarray) -> np.ndarray:
         lay = bm.layout
-        U = np.asarray(bm.controls.map(len(t))(ca.DM(t[None, :]), ca.DM(Y.T))).T
+        U = _map_rows(bm.controls, [t[:, None], Y])
         return U.reshape(len(t), lay.n_followers, lay.n_state)
 
     return _Loop(f=f, jac=jac, delay=delay, window=window, g=g, alpha=bm.alpha, y0=bm.y0,

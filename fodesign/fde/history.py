@@ -14,8 +14,10 @@ as in Garrappa's fde12 / FDE_PI12_PC) splits them:
 Squares with 2B²·dim ≤ ``DIRECT_ELEMS`` are a dense Toeplitz product, larger ones an rFFT of
 length 2B (the wrap-around of a length-2B circular convolution misses the target rows; the
 transform runs along the contiguous axis of the transposed block), so one level costs
-O(N log N) and the whole history O(N log² N).  ``naive`` is the same code with one leaf covering
-everything: O(N²), kept as the independent reference.
+O(N log N) and the whole history O(N log² N).  The FFTs work on a few columns at a time in
+reused scratch arrays (``numpy.fft`` with ``out=``): fresh temporaries of the big levels cost
+more in page faults than the transforms themselves.  ``naive`` is the same code with one leaf
+covering everything: O(N²), kept as the independent reference.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from .weights import Kernels
 
 LEAF = 32  # leaf block: local direct sums cost O(LEAF·dim) per step
 DIRECT_ELEMS = 1 << 19  # squares with 2B²·dim ≤ this are dense products, larger ones FFT
-_FFT_CHUNK_ELEMS = 1 << 22  # columns per FFT chunk so a transform holds ≤ ~4M complex values
+_FFT_CHUNK_ELEMS = 1 << 18  # columns × 2B per FFT chunk: ~19 MB of scratch, reused
 
 
 class History:
@@ -92,6 +94,7 @@ class History:
         self.sel2 = np.vstack([comp_g, comp_g + self.G])
         self.cols2 = np.vstack([np.arange(dim), np.arange(dim)])
         self.squares = 0
+        self._scratch: tuple[np.ndarray, ...] = ()
 
     def init_lags(self, y0: np.ndarray, f0: np.ndarray) -> None:
         """Start values: y0 in both, plus the extra f_0 weight (ã_m − a_m) of the corrector."""
@@ -118,17 +121,34 @@ class History:
                 self.lagP[c : c + nt, sl] += out[:nt]
                 self.lagC[c : c + nt, sl] += out[B : B + nt]
         else:
+            n2 = 2 * B
+            w_max = max(1, _FFT_CHUNK_ELEMS // n2)
+            Xf, Ff, Pf, pf = self._buffers(w_max * n2)
             for sl, g in self.runs:
                 Kh = self._kernel_fft(B, g)  # (2, 1, B+1): predictor and corrector
-                start, stop = sl.start, sl.stop
-                step = max(1, _FFT_CHUNK_ELEMS // (B + 1))
-                for a in range(start, stop, step):
-                    b = min(stop, a + step)
+                for a in range(sl.start, sl.stop, w_max):
+                    b = min(sl.stop, a + w_max)
+                    w = b - a
+                    X = Xf[: w * n2].reshape(w, n2)
+                    Fh = Ff[: w * (B + 1)].reshape(w, B + 1)
+                    P = Pf[: 2 * w * (B + 1)].reshape(2, w, B + 1)
+                    p = pf[: 2 * w * n2].reshape(2, w, n2)
                     # transform along the last (contiguous) axis: ~2.5× faster than axis 0
-                    Fh = scipy.fft.rfft(src[:, a:b].T, n=2 * B, axis=-1)
-                    p = scipy.fft.irfft(Fh[None] * Kh, n=2 * B, axis=-1)
-                    self.lagP[c : c + nt, a:b] += p[0, :, B - 1 : B - 1 + nt].T
-                    self.lagC[c : c + nt, a:b] += p[1, :, B - 1 : B - 1 + nt].T
+                    X[:, :B] = src[:, a:b].T
+                    X[:, B:] = 0.0
+                    np.fft.rfft(X, axis=-1, out=Fh)
+                    np.multiply(Fh[None], Kh, out=P)
+                    np.fft.irfft(P, n=n2, axis=-1, out=p)
+                    self.lag[c : c + nt, :, a:b] += p[:, :, B - 1 : B - 1 + nt].transpose(2, 0, 1)
+
+    def _buffers(self, n: int) -> tuple[np.ndarray, ...]:
+        """Flat scratch for an FFT chunk of n = columns × 2B reals (grown when needed)."""
+        if not self._scratch or self._scratch[0].size < n:
+            # X (w, 2B) real, its transform (w, B+1) and the two products (2, w, B+1)
+            # complex, their inverse transforms (2, w, 2B) real; w (B+1) ≤ n
+            self._scratch = (np.empty(n), np.empty(n, complex), np.empty(2 * n, complex),
+                             np.empty(2 * n))
+        return self._scratch
 
     def _toeplitz(self, B: int, g: int) -> np.ndarray:
         key = (B, g)

@@ -97,8 +97,14 @@ def solve(
     t_end, h
         Final time and step, both > 0.
     delay
-        ``d(t)`` ≥ 0, scalar or per component; y_delayed[j] = y_j(t − d_j(t)) by cubic
-        interpolation (the current step's estimate is a node when d < h; t − d ≤ 0 gives y0).
+        ``d(t)`` ≥ 0, scalar or per component (the same shape at every t);
+        y_delayed[j] = y_j(t − d_j(t)) by cubic interpolation (the current step's estimate is
+        a node when d < h; t − d ≤ 0 gives y0).  Depending on t only, ``delay`` and ``window``
+        are evaluated at every grid time before the time loop (:mod:`fodesign.fde.grid`):
+        through their attribute ``grid`` if they have one (``grid(ts)`` for a 1-D array of
+        times → shape (len(ts),) or (len(ts), dim), e.g. a mapped CasADi Function), else one
+        call per time.  A bad value, or an exception of the function, is raised when the time
+        loop reaches its time.
     window
         ``τ(t)``, scalar or per component; z[j] = ∫_{t−τ_j}^{t} g(y(r))_j dr.  Requires ``g``.
     g
