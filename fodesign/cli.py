@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import tempfile
@@ -45,6 +46,13 @@ def write_json_atomic(path: str | Path, data: object) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _require_positive(*options: tuple[str, float | None]) -> None:
+    """Reject a given option that is not a positive finite number (None = not given)."""
+    for opt, val in options:
+        if val is not None and not (math.isfinite(val) and val > 0):
+            raise ScenarioError(opt, f"expected a positive number, got {val:g}")
 
 
 # ----------------------------------------------------------------------------- commands
@@ -106,8 +114,6 @@ def _cmd_model(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    import math
-
     import numpy as np
 
     from fodesign.metrics import hull_distance
@@ -116,9 +122,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from fodesign.simulate import simulate, text_progress
 
     # validate every option before anything is built or written
-    for opt, val in (("--t-end", args.t_end), ("--step", args.step)):
-        if val is not None and not (math.isfinite(val) and val > 0):
-            raise ScenarioError(opt, f"expected a positive number, got {val:g}")
+    _require_positive(("--t-end", args.t_end), ("--step", args.step))
     if args.save_every is not None and args.save_every < 1:
         raise ScenarioError("--save-every", f"expected an integer >= 1, got {args.save_every}")
     scenario = load_scenario(args.scenario)
@@ -151,14 +155,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_codegen(args: argparse.Namespace) -> int:
-    import math
 
     from codegen.embedded import DEFAULT_HORIZON, DEFAULT_TOL, write_embedded
     from fodesign.scenario import load_scenario
 
-    for opt, val in (("--dt", args.dt), ("--horizon", args.horizon), ("--tol", args.tol)):
-        if val is not None and not (math.isfinite(val) and val > 0):
-            raise ScenarioError(opt, f"expected a positive number, got {val:g}")
+    _require_positive(("--dt", args.dt), ("--horizon", args.horizon), ("--tol", args.tol))
     scenario = load_scenario(args.scenario)
     out = Path(args.out) if args.out else Path("out") / scenario.name / "embedded"
     if out.exists() and not out.is_dir():
@@ -179,15 +180,13 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    import math
     import shlex
     import time
 
     from fodesign.report.build import build_report, resolve_scenarios, write_report
 
     # validate every option before anything runs or is written
-    if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
-        raise ScenarioError("--t-end", f"expected a positive number, got {args.t_end:g}")
+    _require_positive(("--t-end", args.t_end))
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ScenarioError("--out", f"expected a directory, got the file {str(out)!r}")
