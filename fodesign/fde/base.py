@@ -41,7 +41,7 @@ class Solution:
     ``t`` (N+1,) and ``y`` (N+1, dim) hold the grid values (truncated to the last good step if
     ``blowup`` is set), ``order`` the method's declared order at min(alpha), ``stats`` counters
     (``f_evals``, ``g_evals``, ``newton_iterations``, ``jacobian_evals``, ``squares``,
-    ``window_policy_applied``, ...).
+    ``window_policy_applied``, ``delay_resolves``, ...).
     """
 
     t: np.ndarray

@@ -33,8 +33,10 @@ class Aux:
     with a nonzero delay / window.  Writes the estimate into ``Y[m]`` (and G_m, g(y_m) into
     its own rows) so interpolation stencils that reach node m use it; ``touched`` tells whether
     the last y(t − d) did (then y_delayed depends on the estimate with an O(1) weight, which
-    implicit methods must honour).  ``stats['window_policy_applied']`` counts component
-    evaluations where a negative τ was replaced.
+    implicit methods must honour).  ``own`` indexes the components whose y_delayed is y itself
+    at every step (no delay, or no ``delay`` at all), None if there are none: implicit methods
+    iterate on those entries rather than re-evaluate.  ``stats['window_policy_applied']``
+    counts component evaluations where a negative τ was replaced.
     """
 
     def __init__(
@@ -61,6 +63,7 @@ class Aux:
         self.touched = False
         n_rows = Y.shape[0]
         self.ds = self.ws = None
+        self.own = slice(0, dim)
         self._dtab = self._wtab = None  # stencils of the current block
         self._dlast: tuple = (-1, None)  # (m, gathered value): reused while row m is not read
         self._wlast: tuple = (-1, None)
@@ -68,6 +71,8 @@ class Aux:
             self.ds = sample(delay, h, n_rows, dim, "delay")
             self.dsel = _index(self.ds.cols)
             self.y0d = y0[self.ds.cols]
+            rest = np.setdiff1d(np.arange(dim), self.ds.cols)
+            self.own = _index(rest) if rest.size else None
         if window is not None:
             assert g is not None
             ws = self.ws = sample(window, h, n_rows, dim, "window", window_policy)
@@ -99,7 +104,7 @@ class Aux:
         smp.check(m)  # a bad d / τ (or a failed call) at this step raises here
         a = m - m % CHUNK
         return stencils(smp, a, min(a + CHUNK, smp.n_ok), self.h, ncols,
-                        smp.cols if name == "delay" else np.arange(ncols), name, self.dim)
+                        smp.cols if name == "delay" else np.arange(ncols), name)
 
     def _delayed(self, m: int, y: np.ndarray) -> np.ndarray:
         ds = self.ds

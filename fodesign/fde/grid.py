@@ -174,7 +174,7 @@ class Stencils:
 
 
 def stencils(smp: Samples, start: int, stop: int, h: float, ncols: int, colidx: np.ndarray,
-             name: str, dim: int) -> Stencils:
+             name: str) -> Stencils:
     """Stencils of rows [start, stop) into an array of ``ncols`` columns (``colidx`` ↔ cols)."""
     m = np.arange(start, stop)
     V = smp.values[start:stop]
@@ -203,7 +203,9 @@ def stencils(smp: Samples, start: int, stop: int, h: float, ncols: int, colidx: 
     live = ((si + 3 >= m[:, None]) & ~zero).any(axis=1) | (m < 3)
     if name == "delay":
         live |= zero.any(axis=1)
-    touched = (len(smp.cols) < dim) | (u > (m - 3)[:, None]).any(axis=1)
+    # a stencil ending at node m, unless s ≤ 0 (then y0); components without a delay are not
+    # in ``cols`` (their y_delayed is y itself, which the implicit method iterates on)
+    touched = ((u > (m - 3)[:, None]) & ~early).any(axis=1)
     return Stencils(start, stop, np.ascontiguousarray(fi), np.ascontiguousarray(w), s, early,
                     zero, ~zero, early_any.tolist(), zero_any.tolist(),
                     (early_any | zero_any).tolist(), live.tolist(), touched.tolist())

@@ -116,7 +116,9 @@ def solve(
         Number of corrector passes of ``pece`` (P(EC)^k E).
     jac
         ∂f/∂y with the same arguments as f, returning (dim, dim) (``trapezoid`` only; forward
-        differences when None).  Delay terms are frozen at their predicted values.
+        differences when None).  Delay terms are frozen at their predicted values; entries of
+        y_delayed of components without a delay are y itself, also within Newton, so if f reads
+        them their ∂f/∂y_delayed columns belong in ``jac`` (without, Newton converges slower).
     bound
         A step with a non-finite value or |y_j| > bound stops the run (``Solution.blowup``).
     history

@@ -2,18 +2,24 @@
 
 Solves y_m = base + a0·f(t_m, y_m, ŷ_d, ẑ) at each step, where ``base`` is the trapezoid lag sum
 and the delay terms ŷ_d, ẑ are evaluated once from the product-rectangle predictor (explicit
-treatment of the delay terms; they are what a stiff loop is *not* stiff in).  When d(t) < 3h the
-interpolated y(t − d) leans on y_m itself, so the terms are re-evaluated at the converged y_m and
-the equation solved once more (otherwise the O(h) predictor error would cap the order at ~1.5).
+treatment of the delay terms; they are what a stiff loop is *not* stiff in).  Components without
+a delay have y_delayed = y_m itself: Newton iterates on those entries like on y.  When some
+d_j(t) < 3h the interpolated y_j(t − d_j) leans on y_m itself, so at that step the terms are
+re-evaluated at the converged y_m and the equation solved once more (otherwise the O(h)
+predictor error would cap the order at ~1.5; ``stats['delay_resolves']`` counts those steps).
 
 Newton uses M = I − diag(a0)·J with J = ∂f/∂y from ``jac`` (same arguments as f) or forward
-differences.  The LU of M is kept across steps and refreshed when the iteration contracts by
-less than ``REFRESH_THETA`` per sweep or fails; the stopping rule is Hairer–Wanner's
-η‖Δy‖ ≤ tol with η = θ/(1−θ) (θ the observed contraction, floored at
-``THETA_FLOOR``).  f_m is recovered from the equation,
-(y_m − base)/a0, so a small Newton residual is not amplified by a stiff f.  If Newton does not
-converge in ``NEWTON_MAXIT`` sweeps (with a re-linearisation) the run stops with
-``BlowUp(reason="newton")``: past a finite-time escape the step equation has no solution.
+differences (for components without a delay also in their y_delayed entries; a given ``jac``
+is used as is).  The LU of M is kept across steps and refreshed when the iteration contracts by
+less than ``REFRESH_THETA`` per sweep, needs ``REFRESH_SWEEPS`` sweeps or fails, or once the
+sweeps it took beyond ``FRESH_SWEEPS`` add up to dim, about what a refresh costs (dim
+f evaluations by differences; ~50 sweeps for the 206-state closed loop's CasADi Jacobian and
+LU): small systems re-linearise often, large ones rarely.  The stopping rule is
+Hairer–Wanner's η‖Δy‖ ≤ tol with η = θ/(1−θ) (θ the observed contraction, floored at
+``THETA_FLOOR``).  f_m is recovered from the equation, (y_m − base)/a0, so a small Newton
+residual is not amplified by a stiff f.  If Newton does not converge in ``NEWTON_MAXIT`` sweeps
+(with a re-linearisation) the run stops with ``BlowUp(reason="newton")``: past a finite-time
+escape the step equation has no solution.
 
 Declared order: 1 + α (α the smallest order), as for ``pece`` — product-trapezoid accuracy for
 solutions smooth in t^α at the final time; for solutions smooth in t it is 2 (measured in
@@ -34,6 +40,8 @@ from .exceptions import FdeInputError
 NEWTON_TOL = 1e-12  # relative to 1 + max|y|
 NEWTON_MAXIT = 12
 REFRESH_THETA = 0.3
+FRESH_SWEEPS = 3  # what a fresh LU needs from the predictor; a kept one's extra sweeps add up
+REFRESH_SWEEPS = 6  # a kept LU still not converged after these is replaced at the iterate
 THETA_FLOOR = 1e-2
 _FD_EPS = math.sqrt(np.finfo(float).eps)
 _ROUNDOFF = 4.0 * np.finfo(float).eps
@@ -49,15 +57,28 @@ def make_stepper(ctx: StepContext) -> Stepper:
     a0v = np.broadcast_to(np.asarray(a0, dtype=float), (dim,)).copy()
     eye = np.eye(dim)
     user_jac = ctx.jac
-    delay_is_y = ctx.delay_is_y  # window without delay: y_delayed is y itself, implicit too
-    for key in ("newton_iterations", "jacobian_evals", "lu_factorizations", "newton_failures"):
+    own = None if aux is None else aux.own  # entries of y_delayed that are y itself
+    delay_is_y = ctx.delay_is_y  # window without delay: all of them
+
+    def delayed(y, yd):
+        """f's y_delayed at the iterate y: delayed entries frozen, the others y itself."""
+        if own is None:
+            return yd
+        if delay_is_y:
+            return y
+        v = yd.copy()
+        v[own] = y[own]
+        return v
+
+    for key in ("newton_iterations", "jacobian_evals", "lu_factorizations", "newton_failures",
+                "delay_resolves"):
         stats[key] = 0
-    state = {"lu": None, "theta": 1.0, "refresh": True}
+    state = {"lu": None, "theta": 1.0, "refresh": True, "extra": 0}
 
     def jacobian(t, y, yd, z, fy):
         stats["jacobian_evals"] += 1
         if user_jac is not None:
-            J = np.asarray(user_jac(t, y, y if delay_is_y else yd, z), dtype=float)
+            J = np.asarray(user_jac(t, y, delayed(y, yd), z), dtype=float)
             if J.shape != (dim, dim):
                 raise FdeInputError("jac", f"expected a ({dim}, {dim}) array, got shape {J.shape}")
             return J
@@ -67,7 +88,7 @@ def make_stepper(ctx: StepContext) -> Stepper:
             dj = _FD_EPS * max(1.0, abs(y[j]))
             yj = y.copy()
             yj[j] += dj
-            J[:, j] = (f4(t, yj, yj if delay_is_y else yd, z) - fy) / dj
+            J[:, j] = (f4(t, yj, delayed(yj, yd), z) - fy) / dj
         stats["f_evals"] += dim
         return J
 
@@ -78,8 +99,9 @@ def make_stepper(ctx: StepContext) -> Stepper:
         yd, z = aux(m, t, yp)
         y = newton(t, yp, base, yd, z)
         if aux.touched:
-            # d(t) < 3h: y_delayed leans on the estimate of y_m with an O(1) weight; one
+            # some d_j(t) < 3h: y_delayed leans on the estimate of y_m with an O(1) weight; one
             # re-evaluation at the converged y_m keeps that O(h) predictor error out of f_m
+            stats["delay_resolves"] += 1
             yd, z = aux(m, t, y)
             y = newton(t, y, base, yd, z)
         if ctx.commit is not None:
@@ -100,14 +122,14 @@ def make_stepper(ctx: StepContext) -> Stepper:
         state["theta"] = 1.0
         # no solution of the step equation (e.g. past a finite-time escape): stop rather than
         # carry on with an iterate that satisfies nothing
-        raise StepFailure(y, y - base - a0 * f4(t, y, y if delay_is_y else yd, z))
+        raise StepFailure(y, y - base - a0 * f4(t, y, delayed(y, yd), z))
 
     def sweeps(t, y, base, yd, z):
         lu = state["lu"]
         fresh = False
         prev = None
         for it in range(NEWTON_MAXIT):
-            fy = f4(t, y, y if delay_is_y else yd, z)
+            fy = f4(t, y, delayed(y, yd), z)
             stats["f_evals"] += 1
             r = y - base - a0 * fy
             if lu is None or state["refresh"]:
@@ -116,6 +138,7 @@ def make_stepper(ctx: StepContext) -> Stepper:
                 stats["lu_factorizations"] += 1
                 state["lu"] = lu
                 state["refresh"] = False
+                state["extra"] = 0
                 fresh = True
                 prev = None
             dy = scipy.linalg.lu_solve(lu, r, check_finite=False)
@@ -127,7 +150,8 @@ def make_stepper(ctx: StepContext) -> Stepper:
             if prev is not None:
                 theta = nrm / prev if prev > 0.0 else 0.0
                 state["theta"] = theta
-                if theta >= 1.0 or (not fresh and (theta > REFRESH_THETA or it >= 3)):
+                slow = theta > REFRESH_THETA or it + 1 >= REFRESH_SWEEPS
+                if theta >= 1.0 or (not fresh and slow):
                     state["refresh"] = True  # next sweep re-linearises at the current iterate
             # θ carried from earlier sweeps can be ~0 on a (locally) linear stretch; flooring it
             # keeps one sweep from being accepted unless Δy is already at roundoff level
@@ -136,6 +160,11 @@ def make_stepper(ctx: StepContext) -> Stepper:
             scale = 1.0 + float(np.max(np.abs(y)))
             # a step below the rounding of y cannot change it again (theta -> 1 there): done
             if nrm <= _ROUNDOFF * scale or eta * nrm <= NEWTON_TOL * scale:
+                if not fresh:
+                    # refresh once the sweeps lost to the kept LU would have paid for a new one
+                    state["extra"] += max(0, it + 1 - FRESH_SWEEPS)
+                    if state["extra"] >= dim:
+                        state["refresh"] = True
                 return y, True, fresh
             prev = nrm
         return y, False, fresh

@@ -129,3 +129,39 @@ def test_window_without_delay_passes_y_as_y_delayed(method):
 
     s = solve(f, [1.0], 0.7, 0.5, 1e-2, window=lambda t: 0.1, g=lambda y: y, method=method)
     assert s.blowup is None and all(seen)
+
+
+def test_trapezoid_iterates_on_components_without_delay():
+    # y_delayed[1] with d_1 ≡ 0 is y_1(t) itself: reading it must give the solution of the
+    # problem that reads y_1 (an explicit predicted value would be O(h) off in f)
+    def f(t, y, yd, z, *, via_yd):
+        y1 = yd[1] if via_yd else y[1]
+        return np.array([-y[0] + 0.5 * yd[0] * y1, -40.0 * y1 + np.sin(y[0]) + 0.3 * yd[0]])
+
+    delay = lambda t: np.array([0.2 + 0.1 * np.sin(3.0 * t), 0.0])  # noqa: E731
+    runs = [solve(lambda t, y, yd, z, v=v: f(t, y, yd, z, via_yd=v), [1.0, -0.5], [0.7, 0.9],
+                  2.0, 1e-2, delay=delay, method="trapezoid") for v in (True, False)]
+    assert all(s.blowup is None for s in runs)
+    assert np.abs(runs[0].y - runs[1].y).max() <= 1e-11
+    # d_0 ≥ 3h throughout: no stencil reads the current step, so nothing is solved twice
+    assert runs[0].stats["delay_resolves"] == 0
+
+
+def test_trapezoid_resolves_exactly_where_a_stencil_reads_the_current_step():
+    h = 1e-2
+    d0 = lambda t: 2.0 * (t - 0.5) ** 2  # noqa: E731  (below 3h on a neighbourhood of 0.5)
+    delay = lambda t: np.array([d0(t), 0.0, 0.25])  # noqa: E731
+
+    def f(t, y, yd, z):
+        return np.array([-yd[0] + 0.2 * yd[2], -y[1] + yd[1] * yd[0], -0.5 * yd[2]])
+
+    s = solve(f, [1.0, 0.5, -0.3], 0.8, 1.0, h, delay=delay, method="trapezoid")
+    t = s.t[1:]
+    d = np.array([d0(x) for x in t])
+    reads = (d < 3 * h) & (t > d)  # the cubic stencil holds node m; t − d ≤ 0 reads y0 instead
+    assert 0 < reads.sum() < len(t) / 2
+    assert s.stats["delay_resolves"] == reads.sum()
+    # a window, even τ < 3h, weighs y_m by O(h) only: no second solve
+    w = solve(lambda t, y, yd, z: -y + z, [1.0], 0.7, 0.5, h, window=lambda t: h,
+              g=lambda y: y, method="trapezoid")
+    assert w.stats["delay_resolves"] == 0
