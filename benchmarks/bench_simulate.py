@@ -17,8 +17,11 @@ measured in the same run: the history sums alone (the same solver with a constan
 buffers on top (sampling d(t), tau(t) on the grid, y(t-d) lookups, running integral of g and
 the g calls), the CasADi right-hand side (calls x the per-call time) and the rest (time loop,
 PECE arithmetic).  Then the per-follower callable path (follower_controller wrapped with
-casadi_controller: the interface a compiled C controller goes through) and, when ``codegen``
-is importable, the compiled-C path and the symbolic / C wall-time ratio.
+casadi_controller: the keyword interface) and, when ``codegen`` is importable, the compiled-C
+path (its flat fast path, fodesign.flat_controllers) against the symbolic one: the cost of one
+right-hand-side evaluation of each, then ``--c-repeat`` alternated runs at ``--callables-t-end``
+and ``--t-end`` with the symbolic / C wall-time ratio (of the medians and of the minima).
+The fodesign and codegen of this tree are measured (not an installed copy).
 
 For reference (not measured here): before the delay terms were precomputed on the grid and the
 FFT squares moved to reused scratch arrays, the 50 s run took 17-19 s in the solver (history
@@ -35,6 +38,8 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # this tree's fodesign and codegen, not an installed copy
 
 import numpy as np  # noqa: E402
 
@@ -87,6 +92,11 @@ def run(label, scenario, repeat=1, **kw):
     print(f"{label:34s} solver {wall:7.2f} s  total {np.median(totals):7.2f} s  "
           f"({wall / max(st['steps'], 1) * 1e6:6.1f} us/step, {st['f_evals']} f evals) "
           f"{status}{more}")
+    if "newton_iterations" in st:  # implicit: where its extra cost per step comes from
+        n = max(st["steps"], 1)
+        print(f"  Newton sweeps {st['newton_iterations'] / n:.2f}/step, Jacobian refreshes "
+              f"{st['jacobian_evals']}, steps solved twice (some d < 3h) {st['delay_resolves']}, "
+              f"failures {st['newton_failures']}")
     return tr, wall
 
 
@@ -122,6 +132,50 @@ def split_solver_time(sc, model, t_end, h, solver_wall, rhs_time, repeat=1) -> N
           f"rest (loop, PECE, f wrapper) {rest:.2f}")
 
 
+def rhs_costs(sc, calls: int = 10000, rounds: int = 5) -> None:
+    """Per-evaluation cost of the two right-hand sides, the only part of the solver that differs."""
+    from fodesign.simulate import _callable_loop, _compiled_controllers, _symbolic_loop
+    from fodesign.symbolic import build_network
+
+    model = build_network(sc, expand=True)
+    loops = {"symbolic": _symbolic_loop(sc, model, "pece"),
+             "C (flat path)": _callable_loop(sc, model, _compiled_controllers(sc), None)}
+    y = np.asarray(model.y0) + 0.01
+    z = np.zeros_like(y)
+    cost: dict[str, list[float]] = {name: [] for name in loops}
+    for _ in range(rounds):  # alternated rounds, best of each: the machine is shared
+        for name, loop in loops.items():
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                loop.f(0.1, y, y, z)
+            cost[name].append((time.perf_counter() - t0) / calls)
+    print(f"right-hand side per evaluation (best of {rounds} alternated rounds): " + ", ".join(
+        f"{k} {min(v) * 1e6:.1f} us" for k, v in cost.items()))
+
+
+def compare_c(sc, t_end: float, repeat: int) -> None:
+    """Symbolic and compiled-C runs alternated (the machine is shared); medians and ratio."""
+    fodesign.simulate(sc, controller="c", t_end=0.01)  # compile and load outside the timing
+    walls: dict[str, list[float]] = {"symbolic": [], "c": []}
+    totals: dict[str, list[float]] = {"symbolic": [], "c": []}
+    runs = {}
+    for _ in range(repeat):
+        for kind in walls:
+            total, _, runs[kind] = clock(
+                lambda kind=kind: fodesign.simulate(sc, controller=kind, t_end=t_end))
+            walls[kind].append(runs[kind].wall_time)
+            totals[kind].append(total)
+    ws, wc = (float(np.median(walls[k])) for k in walls)
+    ms, mc = (min(walls[k]) for k in walls)
+    ts, tc = (float(np.median(totals[k])) for k in totals)
+    print(f"symbolic vs C controller pece T={t_end:g} ({repeat} runs each, alternated): "
+          f"solver median {ws:.2f} s vs {wc:.2f} s (min {ms:.2f} vs {mc:.2f}), "
+          f"whole simulate {ts:.2f} s vs {tc:.2f} s")
+    print(f"  symbolic / C wall-time ratio: {ws / wc:.2f} (of the minima {ms / mc:.2f}, whole "
+          f"simulate {ts / tc:.2f}); max |C - symbolic| "
+          f"{np.abs(runs['c'].y - runs['symbolic'].y).max():.2e}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-end", type=float, default=50.0)
@@ -131,8 +185,11 @@ def main() -> None:
     ap.add_argument("--trapezoid", action="store_true", help="also time method='trapezoid'")
     ap.add_argument("--repeat", type=int, default=3,
                     help="runs of the main measurement (medians are printed)")
+    ap.add_argument("--c-repeat", type=int, default=5,
+                    help="alternated symbolic / C run pairs per horizon")
     args = ap.parse_args()
-    print(f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
+    print(f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}; "
+          f"fodesign from {Path(fodesign.__file__).parent}")
     sc = benign_scenario(args.t_end, args.step)
     from fodesign.simulate import _Buffered, casadi_controller
     from fodesign.symbolic import build_network, follower_controller
@@ -164,19 +221,17 @@ def main() -> None:
     tcb, _ = run(f"callables pece T={tc:g}", sc, t_end=tc, controller=ctrls)
     print(f"  callables / symbolic wall time: {tcb.wall_time / ts.wall_time:.2f}; "
           f"max |difference| {np.abs(tcb.y - ts.y).max():.2e}")
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repo's codegen package
     try:
         import codegen  # noqa: F401
     except ImportError:
         print("compiled C controller: codegen not importable, skipped")
         return
     try:
-        tcc, _ = run(f"C controller pece T={tc:g}", sc, t_end=tc, controller="c")
+        rhs_costs(sc)
+        for horizon in sorted({tc, args.t_end}):
+            compare_c(sc, horizon, args.c_repeat)
     except Exception as exc:  # report, do not hide, a broken codegen
         print(f"compiled C controller failed: {type(exc).__name__}: {exc}")
-        return
-    print(f"  symbolic / C wall-time ratio: {ts.wall_time / tcc.wall_time:.2f}; "
-          f"max |C - symbolic| {np.abs(tcc.y - ts.y).max():.2e}")
 
 
 if __name__ == "__main__":

@@ -11,6 +11,10 @@ and has a fast path for loops that keep their data flat::
 
     x_in = np.zeros(ctrl.n_in_total); x_out = np.zeros(ctrl.n_out_total)
     ctrl.call_into(x_in, x_out)                      # inputs in CONTROLLER_INPUTS order
+    run = ctrl.bind(x_in, x_out); run()              # the same without the two copies
+
+The flat layouts are ``ctrl.input_slices`` / ``ctrl.output_slices`` (name -> slice of the flat
+vector); :mod:`fodesign.flat_controllers` uses them to run all followers on stacked buffers.
 
 Memory: one contiguous input buffer, one output buffer and the work vectors ``iw``, ``w`` (sizes
 from the library's ``<name>_work``) are allocated once; the ``arg``/``res`` pointer arrays have
@@ -25,6 +29,7 @@ import ctypes
 import json
 import os
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -109,17 +114,8 @@ class CompiledController:
         # one contiguous buffer each for inputs and outputs, allocated once
         self._in = np.zeros(self.n_in_total)
         self._out = np.zeros(self.n_out_total)
-        self._arg = (_DOUBLE_P * max(self.sz_arg, 1))()
-        self._res = (_DOUBLE_P * max(self.sz_res, 1))()
-        for arr, buf, names, slices in (
-            (self._arg, self._in, self.input_names, self.input_slices),
-            (self._res, self._out, self.output_names, self.output_slices),
-        ):
-            base = buf.ctypes.data
-            for k, nm in enumerate(names):
-                sl = slices[nm]
-                # zero-length blocks get NULL (CasADi reads a NULL input as zeros)
-                arr[k] = ctypes.cast(base + 8 * sl.start, _DOUBLE_P) if sl.stop > sl.start else None
+        self._arg = self._pointers(self._in, self.input_names, self.input_slices, self.sz_arg)
+        self._res = self._pointers(self._out, self.output_names, self.output_slices, self.sz_res)
         self._iw = (_LL * max(self.sz_iw, 1))()
         self._w = (ctypes.c_double * max(self.sz_w, 1))()
 
@@ -134,6 +130,17 @@ class CompiledController:
         self._fn.argtypes = None  # the prebuilt ctypes objects below need no conversion
         self._cargs = (self._arg, self._res, self._iw, self._w, ctypes.c_int(self._mem))
         self._closed = False
+
+    @staticmethod
+    def _pointers(buf: np.ndarray, names, slices, slots: int):
+        """``arg``/``res`` pointer array into ``buf``, one pointer per named block."""
+        arr = (_DOUBLE_P * max(slots, 1))()
+        base = buf.ctypes.data
+        for k, nm in enumerate(names):
+            sl = slices[nm]
+            # zero-length blocks get NULL (CasADi reads a NULL input as zeros)
+            arr[k] = ctypes.cast(base + 8 * sl.start, _DOUBLE_P) if sl.stop > sl.start else None
+        return arr
 
     def _ll_fn(self, suffix: str):
         fn = getattr(self._lib, f"{self.name}_{suffix}")
@@ -163,6 +170,34 @@ class CompiledController:
         if self._fn(*self._cargs):
             raise CodegenError(f"{self.name}: expected status 0 from the generated code")
         np.copyto(outputs, self._out)
+
+    def bind(self, inputs: np.ndarray, outputs: np.ndarray) -> Callable[[], None]:
+        """Zero-copy evaluation on caller-owned flat buffers.
+
+        Returns ``run()``, which evaluates on ``inputs`` (laid out as :attr:`input_slices`) into
+        ``outputs`` (:attr:`output_slices`) in place, e.g. views into one buffer stacked over all
+        followers. ``run`` keeps both arrays alive; it shares this instance's work vectors.
+        """
+        for label, arr, size in (("inputs", inputs, self.n_in_total),
+                                 ("outputs", outputs, self.n_out_total)):  # fmt: skip
+            if not (isinstance(arr, np.ndarray) and arr.dtype == np.float64
+                    and arr.shape == (size,) and arr.flags.c_contiguous and arr.flags.writeable):
+                raise ValueError(
+                    f"{label}: expected a writeable contiguous float64 array of shape ({size},), "
+                    f"got {type(arr).__name__} {getattr(arr, 'dtype', '')} "
+                    f"{getattr(arr, 'shape', '')}"
+                )
+        arg = self._pointers(inputs, self.input_names, self.input_slices, self.sz_arg)
+        res = self._pointers(outputs, self.output_names, self.output_slices, self.sz_res)
+        fn, name = self._fn, self.name
+        cargs = (arg, res, self._iw, self._w, ctypes.c_int(self._mem))
+
+        def run() -> None:
+            if fn(*cargs):
+                raise CodegenError(f"{name}: expected status 0 from the generated code")
+
+        run.buffers = (self, inputs, outputs)  # type: ignore[attr-defined]  (the pointers' owners)
+        return run
 
     def __call__(
         self,

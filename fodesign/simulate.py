@@ -20,7 +20,10 @@ a sequence of ``Q`` callables
     ``dy = model.assemble(model.rhs_plant(t, y, y_d, z, u), outs)`` with the ``u`` of every
     follower stacked (:class:`fodesign.symbolic.NetworkModel`). :func:`casadi_controller` wraps a
     CasADi Function (e.g. ``follower_controller(scenario, i)``) as such a callable.
-    The trapezoid falls back to forward-difference Jacobians here.
+    The trapezoid falls back to forward-difference Jacobians here. When every callable also
+    offers the flat protocol of :mod:`fodesign.flat_controllers` (``call_into`` and its flat
+    layouts, as the compiled controllers do), the same entries are moved by precomputed index
+    arrays instead: same trajectory, a ~20x cheaper right-hand side.
 ``"pid"``, ``"type1"`` or a :class:`fodesign.baselines.Baseline`
     The comparison controllers of section 5.2 (:mod:`fodesign.baselines`), tracking the
     containment reference ``r_i = sum_k xi_ik v_k`` with integer-order (alpha = 1) states.
@@ -56,6 +59,7 @@ import numpy as np
 
 from fodesign.errors import ScenarioError
 from fodesign.fde import solve
+from fodesign.flat_controllers import flat_controllers
 from fodesign.scenario.model import Scenario
 from fodesign.symbolic.controller import CONTROLLER_INPUTS, in_neighbors
 from fodesign.symbolic.network import ADAPTIVE_VARIABLES, Layout, NetworkModel, build_network
@@ -695,9 +699,10 @@ def _symbolic_loop(scenario: Scenario, model: NetworkModel, method: str) -> _Loo
 def _callable_loop(
     scenario: Scenario, model: NetworkModel, callables: Sequence[Callable], jac_fn
 ) -> _Loop:
-    q = model.layout.n_followers
+    lay = model.layout
     plant = _Buffered(model.rhs_plant)
-    rng = range(q)
+    rng = range(lay.n_followers)
+    flat = flat_controllers(model, callables)
 
     def f(t, y, yd=None, z=None):
         if yd is None:
@@ -706,11 +711,21 @@ def _callable_loop(
         u = np.concatenate([np.asarray(o["u"], dtype=float).ravel() for o in outs])
         return model.assemble(plant(t, y, yd, 0.0 if z is None else z, u)[0], outs)
 
+    def f_flat(t, y, yd=None, z=None):
+        # the same entries as f, read and written through index arrays (fodesign.flat_controllers)
+        if yd is None:
+            yd = y
+        flat.evaluate(t, y)
+        dy = np.empty(lay.size)
+        dy[: lay.n_physical] = plant(t, y, yd, 0.0 if z is None else z, flat.u())[0]
+        flat.states_into(dy)
+        return dy
+
     delay, window, g = _network_companions(model)
-    return _Loop(f=f, jac=jac_fn, delay=delay, window=window, g=g, alpha=np.asarray(model.alpha),
-                 y0=np.asarray(model.y0), n_physical=model.layout.n_physical,
-                 controls=_proposed_controls(scenario, model, callables),
-                 name=_locator(model))  # fmt: skip
+    controls = _proposed_controls(scenario, model, callables) if flat is None else flat.controls
+    return _Loop(f=f if flat is None else f_flat, jac=jac_fn, delay=delay, window=window, g=g,
+                 alpha=np.asarray(model.alpha), y0=np.asarray(model.y0),
+                 n_physical=lay.n_physical, controls=controls, name=_locator(model))  # fmt: skip
 
 
 def _baseline_loop(scenario: Scenario, baseline, faults: bool, method: str) -> _Loop:

@@ -110,6 +110,27 @@ def test_call_into_and_pack(paper, compiled):
     assert all(np.array_equal(v, ctrl.unpack(out)[k]) for k, v in named.items())
 
 
+def test_bind_evaluates_in_place_like_call_into(compiled):
+    ctrl = compiled[1]
+    rng = np.random.default_rng(7)
+    # views into a larger buffer, as the simulator's stacked buffers are
+    stacked_in, stacked_out = np.zeros(ctrl.n_in_total + 5), np.full(ctrl.n_out_total + 4, 9.0)
+    flat_in = stacked_in[5:]
+    flat_out = stacked_out[2 : 2 + ctrl.n_out_total]
+    run = ctrl.bind(flat_in, flat_out)
+    ref = np.empty(ctrl.n_out_total)
+    for _ in range(3):  # new values in the same memory are seen by run()
+        flat_in[:] = rng.normal(size=ctrl.n_in_total)
+        run()
+        ctrl.call_into(flat_in, ref)
+        assert np.array_equal(flat_out, ref)
+    assert np.all(stacked_out[:2] == 9.0) and np.all(stacked_out[2 + ctrl.n_out_total :] == 9.0)
+    with pytest.raises(ValueError, match="inputs: expected a writeable contiguous float64"):
+        ctrl.bind(np.zeros(ctrl.n_in_total + 1), flat_out)
+    with pytest.raises(ValueError, match="outputs: expected"):
+        ctrl.bind(flat_in, np.zeros(2 * ctrl.n_out_total)[::2])
+
+
 def test_bad_inputs_are_rejected(compiled):
     ctrl = compiled[0]
     with pytest.raises(ValueError, match="s: expected 3 values, got 2"):

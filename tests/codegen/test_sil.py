@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 import fodesign
+from fodesign.flat_controllers import flat_controllers
+from fodesign.symbolic import build_network
 
 simulate_mod = pytest.importorskip(
     "fodesign.simulate", reason="fodesign.simulate (the closed-loop simulator) is not there yet"
@@ -29,3 +31,17 @@ def test_closed_loop_with_c_controller_equals_symbolic(name, t_end):
     scale = np.maximum(np.max(np.abs(sym.y), axis=0), 1.0)
     assert np.max(np.abs(c.y - sym.y) / scale) <= 1e-9
     assert np.max(np.abs(c.controls - sym.controls)) <= 1e-9 * max(1.0, np.abs(sym.controls).max())
+
+
+def test_flat_fast_path_equals_the_keyword_path(paper, compiled):
+    # the compiled controllers take the flat path; keyword-only wrappers of the very same
+    # controllers force the generic path: both must move exactly the same numbers
+    model = build_network(paper)
+    keyword = [lambda c=c, **kw: c(**kw) for c in compiled]
+    assert flat_controllers(model, list(compiled)) is not None
+    assert flat_controllers(model, keyword) is None
+    flat = simulate_mod.simulate(paper, controller=list(compiled), t_end=0.3)
+    slow = simulate_mod.simulate(paper, controller=keyword, t_end=0.3)
+    assert flat.blowup is None and np.abs(flat.y[-1] - flat.y[0]).max() > 1.0
+    assert np.array_equal(flat.y, slow.y)
+    assert np.array_equal(flat.controls, slow.controls)
