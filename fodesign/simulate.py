@@ -618,10 +618,13 @@ def _network_companions(model: NetworkModel):
 
 
 def _jacobian(jfun: ca.Function, dim: int) -> Callable:
+    # buffered: ~0.1 ms per dense 206x206 Jacobian instead of ~2-3 ms through .full()
+    call = _Buffered(jfun)
     zero = np.zeros(dim)
 
     def jac(t, y, yd=None, z=None):
-        return np.asarray(jfun(t, y, y if yd is None else yd, zero if z is None else z).full())
+        res = call(t, y, y if yd is None else yd, zero if z is None else z)[0]
+        return res.reshape((dim, dim), order="F").copy()  # CasADi is column-major
 
     return jac
 

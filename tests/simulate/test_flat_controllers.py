@@ -106,3 +106,20 @@ def test_incomplete_or_mismatched_layouts_keep_the_keyword_path(paper, model):
     no_u = _flat(paper)
     del no_u[1].output_slices["u"]
     assert flat_controllers(model, no_u) is None
+
+
+def test_buffered_jacobian_equals_the_casadi_dense_jacobian():
+    from fodesign import load_scenario
+    from fodesign.simulate import _jacobian
+    from fodesign.symbolic import build_network
+
+    model = build_network(load_scenario("repaired"))
+    n = model.layout.size
+    rng = np.random.default_rng(3)
+    y, yd, z = rng.normal(size=(3, n))
+    ref = np.asarray(model.jac_y(0.3, y, yd, z).full())
+    jac = _jacobian(model.jac_y, n)
+    first = jac(0.3, y, yd, z)
+    assert np.array_equal(first, ref)
+    jac(0.7, -y, yd, z)  # the buffer is reused; an earlier result must not change
+    assert np.array_equal(first, ref)
