@@ -37,28 +37,13 @@ def interp_scalar(A: np.ndarray, u: float, m: int) -> np.ndarray:
 
 
 def interp_vector(A: np.ndarray, u: np.ndarray, m: int, cols: np.ndarray) -> np.ndarray:
-    """Per-component version: component j at coordinate u[j] (u ≥ 0 assumed)."""
-    p = 4 if m >= 3 else m + 1
-    k = np.floor(u)
-    start = np.clip(k - 1.0, 0.0, float(m + 1 - p))
-    x = u - start
-    si = start.astype(np.intp)
-    if p == 4:
-        x1, x2, x3 = x - 1.0, x - 2.0, x - 3.0
-        return (
-            (-x1 * x2 * x3 / 6.0) * A[si, cols]
-            + (x * x2 * x3 / 2.0) * A[si + 1, cols]
-            + (-x * x1 * x3 / 2.0) * A[si + 2, cols]
-            + (x * x1 * x2 / 6.0) * A[si + 3, cols]
-        )
-    out = np.zeros_like(u)
-    for i in range(p):
-        w = np.ones_like(u)
-        for j in range(p):
-            if j != i:
-                w = w * (x - j) / (i - j)
-        out = out + w * A[si + i, cols]
-    return out
+    """Per-component version: component j at coordinate u[j] (u ≥ 0 assumed).
+
+    Evaluates the weights of :func:`stencil`, the form the solver uses.
+    """
+    A = np.ascontiguousarray(A)
+    fi, w = stencil(u, m, cols, A.shape[1])
+    return (w * A.ravel().take(fi)).sum(0)
 
 
 def stencil(u: np.ndarray, m: int, cols: np.ndarray, dim: int) -> tuple[np.ndarray, np.ndarray]:
