@@ -12,9 +12,9 @@ d and τ depend on t only, so their values and stencils come precomputed (:mod:`
 step gathers and sums over the components with a nonzero delay / window, and its second
 evaluation reuses the gathered values when no stencil reaches node m.
 
-Short-memory runs pass ``Y=None``: y and G then live in ring buffers of
-ceil(max d / h, max τ / h) + 5 rows (row m at m mod rows), the window the largest delay over
-the horizon needs, and vector d, τ are evaluated again per block instead of stored
+Short-memory runs pass ``Y=None``: y (its delayed components only) and G then live in ring
+buffers of ceil(max d / h, max τ / h) + 5 rows (row m at m mod rows), the window the largest
+delay over the horizon needs, and vector d, τ are evaluated again per block instead of stored
 (:func:`~fodesign.fde.grid.sample` with ``keep=False``), so memory does not grow with N
 (a scalar d or τ keeps its N values: one number per step).
 """
@@ -37,8 +37,9 @@ class Aux:
 
     d(t) and τ(t) are sampled on the whole grid at construction (:mod:`.grid`) and their
     stencils built per block of steps, so a step only gathers and sums over the components
-    with a nonzero delay / window.  Writes the estimate into ``Y[m]`` (and G_m, g(y_m) into
-    its own rows) so interpolation stencils that reach node m use it; ``touched`` tells whether
+    with a nonzero delay / window.  Writes the estimate into ``Y[m]`` when a stencil of step m
+    reaches node m, so it uses it (G_m, g(y_m) always, into their own rows; the accepted y_m
+    is stored by the driver); ``touched`` tells whether
     the last y(t − d) did (then y_delayed depends on the estimate with an O(1) weight, which
     implicit methods must honour).  ``own`` indexes the components whose y_delayed is y itself
     at every step (no delay, or no ``delay`` at all), None if there are none: implicit methods
@@ -82,10 +83,17 @@ class Aux:
             self.own = _index(rest) if rest.size else None
         if window is not None:
             self.ws = sample(window, h, n_rows, dim, "window", window_policy, keep=keep)
+        self._ysel = None  # the columns of y the buffer holds (None: all, the full output)
+        self._ycols = self.ds.cols if self.ds is not None else None  # stencil columns of Y
         if Y is None:
-            # ring buffers: the rows the widest stencil reaches back (m − D − 2 .. m) and slack
+            # ring buffers: the rows the widest stencil reaches back (m − D − 2 .. m) and slack,
+            # and only the delayed components (the others are never interpolated)
             reach = max(smp.vmax for smp in (self.ds, self.ws) if smp is not None)
-            Y = np.zeros((min(n_rows, math.ceil(reach / h) + 5), dim))
+            cols = self.ds.cols if self.ds is not None else np.zeros(0, dtype=np.intp)
+            if cols.size < dim:
+                self._ysel = _index(cols) if cols.size else slice(0, 0)
+            self._ycols = np.arange(cols.size)
+            Y = np.zeros((min(n_rows, math.ceil(reach / h) + 5), cols.size))
         self.Y = Y
         self.Yflat = Y.reshape(-1)
         self.nr = nr = Y.shape[0]  # storage rows: row m of the grid is row m % nr
@@ -100,16 +108,21 @@ class Aux:
             self.Gc = np.zeros((nr, k))
             self.Gflat = self.Gc.reshape(-1)
             self.gv = np.zeros((nr, k))
-            g0 = self._g(y0)
+            self._gtmp = np.empty(k)
+            self._half_h = np.full(k, 0.5 * h)  # array × array: cheaper than a Python float
+            g0 = self._g(y0).copy()  # kept: g may reuse its output array
             self.gv[0] = g0[self.wsel]
             self.g0 = g0
             self.g0w = g0[ws.cols]
+
+    def put(self, m: int, y: np.ndarray) -> None:
+        """Store (the delayed components of) y_m in its buffer row."""
+        self.Y[m % self.nr] = y if self._ysel is None else y[self._ysel]
 
     def _g(self, y: np.ndarray) -> np.ndarray:
         return self.g(y)  # type: ignore[misc]  (solve passes a converting, counting g)
 
     def __call__(self, m: int, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        self.Y[m % self.nr] = y
         self.touched = False
         yd = self._delayed(m, y) if self.ds is not None else y
         z = self._window(m, y) if self.ws is not None else self.zero
@@ -125,7 +138,7 @@ class Aux:
             min(a + self.block, smp.n_ok),
             self.h,
             ncols,
-            smp.cols if name == "delay" else np.arange(ncols),
+            self._ycols if name == "delay" else np.arange(ncols),
             name,
             ring=self.nr,
         )
@@ -133,6 +146,7 @@ class Aux:
     def _delayed(self, m: int, y: np.ndarray) -> np.ndarray:
         ds = self.ds
         if ds.scalar:
+            self.put(m, y)  # the stencil may reach node m
             ds.check(m)
             s = m * self.h - float(ds.values[m])
             if s <= 0.0:
@@ -142,14 +156,17 @@ class Aux:
             return interp_scalar(self.Y, u, m, ring=self.nr)
         tb = self._dtab
         if tb is None or not tb.start <= m < tb.stop:
-            tb = self._dtab = self._table(ds, m, self.dim, "delay")
+            tb = self._dtab = self._table(ds, m, self.Y.shape[1], "delay")
         r = m - tb.start
         self.touched = tb.touched[r]
+        live = tb.live[r]
+        if live:
+            self.put(m, y)  # a stencil reads node m: the current estimate
         last = self._dlast
-        if last[0] == m and not tb.live[r]:
+        if last[0] == m and not live:
             v = last[1]  # same step, stencils clear of the estimate: same value
         else:
-            v = (tb.w[r] * self.Yflat.take(tb.fi[r])).sum(axis=0)
+            v = _add_rows(tb.w[r] * self.Yflat.take(tb.fi[r]), axis=0)
             if tb.fix[r]:
                 v = np.where(tb.zero[r], y[self.dsel], v)  # d = 0: the estimate itself
                 v = np.where(tb.early[r], self.y0d, v)  # t − d ≤ 0: constant history
@@ -158,15 +175,22 @@ class Aux:
         yd[self.dsel] = v
         return yd
 
+    def _trapezoid_row(self, m: int, gy: np.ndarray) -> np.ndarray:
+        """G_m = G_{m−1} + (h/2)(g_{m−1} + g_m), written in place (stencils reaching m read it)."""
+        Gc, gv, nr, tmp = self.Gc, self.gv, self.nr, self._gtmp
+        i, j = m % nr, (m - 1) % nr
+        # the same three roundings as G_{m−1} + (0.5 h)·(g_{m−1} + g_m), without temporaries
+        np.add(gv[j], gy, out=tmp)
+        np.multiply(self._half_h, tmp, out=tmp)
+        Gm = Gc[i]
+        np.add(Gc[j], tmp, out=Gm)
+        gv[i] = gy
+        return Gm
+
     def _window(self, m: int, y: np.ndarray) -> np.ndarray:
-        gy = self._g(y)[self.wsel]
+        gy = self.g(y)[self.wsel]  # type: ignore[misc]
         Gc, h, ws, nr = self.Gc, self.h, self.ws, self.nr
-        if m > 0:
-            Gm = Gc[m % nr]  # trapezoid rule; written in place (stencils reaching m read it)
-            np.add(Gc[(m - 1) % nr], (0.5 * h) * (self.gv[(m - 1) % nr] + gy), out=Gm)
-            self.gv[m % nr] = gy
-        else:
-            Gm = Gc[0]
+        Gm = self._trapezoid_row(m, gy) if m > 0 else Gc[0]
         if ws.scalar:
             ws.check(m)
             if self.applied[m]:
@@ -186,31 +210,29 @@ class Aux:
         if last[0] == m and not tb.live[r]:
             val = last[1]  # same step, stencils clear of node m: same value
         else:
-            val = (tb.w[r] * self.Gflat.take(tb.fi[r])).sum(axis=0)
+            val = _add_rows(tb.w[r] * self.Gflat.take(tb.fi[r]), axis=0)
             if tb.early_any[r]:
                 # constant history: G(s) = g(y0) s for s < 0
                 val = np.where(tb.early[r], -(-self.g0w * tb.s[r]), val)
             self._wlast = (m, val)
         z = np.zeros(self.dim)
         zc = z[self.wsel] if self.wview else np.zeros(len(val))
-        # tau = 0: an empty window, z stays 0
-        np.subtract(Gm, val, out=zc, where=tb.nonzero[r] if tb.zero_any[r] else True)
+        if tb.zero_any[r]:
+            np.subtract(Gm, val, out=zc, where=tb.nonzero[r])  # tau = 0: empty window, z = 0
+        else:
+            np.subtract(Gm, val, out=zc)
         if not self.wview:
             z[self.wsel] = zc
         return z
 
     def commit(self, m: int, y: np.ndarray) -> None:
         """Make row m of the running integral use the accepted y_m (implicit methods)."""
-        nr = self.nr
-        self.Y[m % nr] = y
+        self.put(m, y)
         if self.ws is not None and m > 0:
-            gy = self._g(y)[self.wsel]
-            self.gv[m % nr] = gy
-            np.add(
-                self.Gc[(m - 1) % nr],
-                (0.5 * self.h) * (self.gv[(m - 1) % nr] + gy),
-                out=self.Gc[m % nr],
-            )
+            self._trapezoid_row(m, self.g(y)[self.wsel])  # type: ignore[misc]
+
+
+_add_rows = np.add.reduce  # what ndarray.sum calls, without its Python wrapper
 
 
 def _index(cols: np.ndarray):

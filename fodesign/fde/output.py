@@ -27,7 +27,7 @@ class Output:
             self.Y[m] = y
             return
         if self.aux is not None:
-            self.aux.Y[m % self.aux.nr] = y
+            self.aux.put(m, y)
         if m % self.every == 0:
             self.Y[m // self.every] = y
         elif m == self.N:

@@ -12,6 +12,8 @@ Explicit: unstable once |∂f/∂y|·h^α ≳ 1 — use ``trapezoid`` for stiff 
 
 from __future__ import annotations
 
+import numpy as np
+
 from .base import Method, StepContext, Stepper, register
 
 
@@ -21,6 +23,8 @@ def order(alpha_min: float) -> float:
 
 def make_stepper(ctx: StepContext) -> Stepper:
     fe, a0, stats = ctx.fe, ctx.a0, ctx.stats
+    if not isinstance(a0, np.ndarray):
+        a0 = np.full(ctx.dim, a0)  # array × array: cheaper per step than a Python float, same bits
     extra = ctx.correctors - 1
     per_step = ctx.correctors  # the final E is counted by the driver
 

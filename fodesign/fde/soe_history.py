@@ -83,6 +83,7 @@ class SoeHistory:
             self._weights(a, sk, phi, z, h)
             for a, sk in zip(setup.orders, self.kernels, strict=True)
         ]
+        self._W0 = list(self.W[0])  # the phases' (2, K+2B+2) views, made once
         self.Z = np.zeros((K + 2 * B + 2, dim))
         self.H = self.Z[:K]
         self.R = self.Z[K : K + 2 * B]
@@ -121,7 +122,7 @@ class SoeHistory:
                 _start_weights(a, self.h, b * START_BLOCK, START_BLOCK) for a in self.orders
             ]
         if self.single:
-            W = self.W[0][p]
+            W = self._W0[p]
             W[1, self._col] = self.starts[0][r]
             return W.dot(self.Z)  # ndarray.dot: half the call overhead of @ for tiny systems
         L = np.empty((2, self.Z.shape[1]))
@@ -141,7 +142,9 @@ class SoeHistory:
             H = self.H
             np.multiply(H, self.qB, out=H)
             H += self.E @ old
-            np.maximum(self.fmax, np.abs(old).max(axis=0), out=self.fmax)
+            if s >= B:
+                # every other fold: the whole ring holds the folded block and the current one
+                np.maximum(self.fmax, np.abs(self.R).max(axis=0), out=self.fmax)
 
     def finish(self, stats: dict) -> None:
         np.maximum(self.fmax, np.abs(self.R).max(axis=0), out=self.fmax)

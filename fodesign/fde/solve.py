@@ -265,7 +265,8 @@ def _corrector_weight(orders, runs, h: float, dim: int) -> float | np.ndarray:
 
 def _run(step, fe, hist, out: Output, N, h, bound, progress, stats) -> BlowUp | None:
     """The time loop: lag sums, method step, blow-up check, storage, history update, progress."""
-    lags, push, store = hist.lags, hist.push, out.store
+    lags, push = hist.lags, hist.push
+    store = out.Y.__setitem__ if out.full else out.store  # full: Output.store is Y[m] = y
     bound2 = bound * bound if bound * bound < math.inf else np.finfo(float).max
     if progress is not None:
         pstep = max(1, N // 100)

@@ -43,10 +43,15 @@ class Buffered:
             self._buf.set_arg(k, memoryview(a))
         for k, r in enumerate(self.res):
             self._buf.set_res(k, memoryview(r))
+        #: evaluate with the current ``args`` into ``res`` (no copies; keep this object alive)
+        self.trigger = self._trig
 
     def __call__(self, *args) -> list[np.ndarray]:
         for dst, a in zip(self.args, args, strict=True):
-            dst[:] = a
+            if type(a) is float and dst.size == 1:
+                dst[0] = a  # a quarter of the cost of dst[:] = a for a Python float (t)
+            else:
+                dst[:] = a
         self._trig()
         return self.res
 
@@ -103,10 +108,14 @@ def time_function(fn: ca.Function, has: np.ndarray) -> Callable | None:
 def vector_function(fn: ca.Function) -> Callable:
     """``y -> fn(y)`` as a fresh numpy array."""
     call = Buffered(fn)
+    arg, trigger, out = call.args[0], call.trigger, call.res[0]
 
     def value(y: np.ndarray) -> np.ndarray:
-        return call(y)[0].copy()
+        arg[:] = y
+        trigger()
+        return out.copy()
 
+    value.buffered = call  # type: ignore[attr-defined]  (the buffers must outlive the trigger)
     return value
 
 

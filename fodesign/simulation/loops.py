@@ -133,16 +133,27 @@ def _proposed_controls(scenario: Scenario, model: NetworkModel, callables=None):
     return controls_loop
 
 
-def symbolic_loop(scenario: Scenario, model: NetworkModel, method: str) -> Loop:
-    """The proposed controller's loop from the network's assembled right-hand side."""
-    rhs = Buffered(model.rhs)
+def _rhs_call(rhs: Buffered) -> Callable:
+    """``f(t, y, yd=y, z=0)`` of a buffered ``(t, y, y_delayed, z) -> dy`` Function, as a fresh
+    array; writes the inputs straight into its buffers (the solver calls it twice per step)."""
+    a_t, a_y, a_yd, a_z = rhs.args
+    trigger, out = rhs.trigger, rhs.res[0]
 
     def f(t, y, yd=None, z=None):
-        if yd is None:
-            yd = y
-        res = rhs(t, y, yd, 0.0 if z is None else z)
-        return res[0].copy()
+        a_t[0] = t
+        a_y[:] = y
+        a_yd[:] = y if yd is None else yd
+        a_z[:] = 0.0 if z is None else z
+        trigger()
+        return out.copy()
 
+    f.buffered = rhs  # type: ignore[attr-defined]  (the buffers must outlive the trigger)
+    return f
+
+
+def symbolic_loop(scenario: Scenario, model: NetworkModel, method: str) -> Loop:
+    """The proposed controller's loop from the network's assembled right-hand side."""
+    f = _rhs_call(Buffered(model.rhs))
     delay, window, g = _network_companions(model)
     jac = jacobian(model.jac_y, model.layout.size) if method == "trapezoid" else None
     return Loop(f=f, jac=jac, delay=delay, window=window, g=g, alpha=np.asarray(model.alpha),
@@ -192,13 +203,7 @@ def baseline_loop(scenario: Scenario, baseline, faults: bool, method: str) -> Lo
     from fodesign.baselines.base import baseline_network
 
     bm = baseline_network(scenario, baseline, faults=faults)
-    rhs = Buffered(bm.rhs)
-
-    def f(t, y, yd=None, z=None):
-        if yd is None:
-            yd = y
-        return rhs(t, y, yd, 0.0 if z is None else z)[0].copy()
-
+    f = _rhs_call(Buffered(bm.rhs))
     delay = time_function(bm.delay, bm.has_delay)
     window = time_function(bm.window, bm.has_window)
     g = vector_function(bm.g) if window is not None else None

@@ -182,3 +182,33 @@ def test_trapezoid_resolves_exactly_where_a_stencil_reads_the_current_step():
         method="trapezoid",
     )
     assert w.stats["delay_resolves"] == 0
+
+
+@pytest.mark.parametrize("method", ["pece", "trapezoid"])
+def test_short_memory_buffer_keeps_only_the_delayed_components(method):
+    """The ring buffer of a save_every > 1 run holds the delayed columns only, and gives the
+    same steps as the full output doubling as the buffer (delays below 3h read node m)."""
+    from fodesign.fde.delays import Aux
+
+    lam = np.array([1.0, 0.5, 2.0, 1.5, 0.7])
+    base = np.array([0.0, 0.05, 0.0, 0.0015, 0.0])  # components 1 and 3; 3 reads node m
+
+    def delay(t):
+        return base * (1.0 + 0.5 * np.sin(5.0 * t))
+
+    def f(t, y, yd, z):
+        return -lam * y + 0.3 * np.roll(yd, 1) + 0.2 * z
+
+    def window(t):
+        return np.array([0.0, 0.0, 0.02, 0.0, 0.001])
+
+    def g(y):
+        return np.array([0.0, 0.0, y[2] ** 2, 0.0, np.sin(y[4])])
+
+    kw = dict(delay=delay, window=window, g=g, method=method, history="soe")
+    full = solve(f, np.ones(5), 0.7, 0.6, 1e-3, **kw)
+    part = solve(f, np.ones(5), 0.7, 0.6, 1e-3, save_every=9, **kw)
+    assert np.array_equal(part.y[:-1], full.y[::9]) and np.array_equal(part.y[-1], full.y[-1])
+    aux = Aux(Y=None, n_rows=601, y0=np.ones(5), h=1e-3, delay=delay, window=window, g=g,
+              window_policy="error", stats={"g_evals": 0, "window_policy_applied": 0})  # fmt: skip
+    assert aux.Y.shape[1] == 2 and aux.Y.shape[0] < 601
