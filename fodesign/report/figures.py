@@ -300,33 +300,61 @@ def plot_metric_bars(rows, columns, *, title: str = ""):
 
 
 def plot_runtime_scaling(sweep):
-    """Solver wall time against the number of followers with its linear fit (Fig. 12).
+    """Solver wall time against the number of followers with its linear fit (Fig. 12), and the
+    containment quality of the same runs against the number of followers.
 
-    ``sweep``: a :class:`fodesign.report.timing.RuntimeScaling`.
+    ``sweep``: a :class:`fodesign.report.timing.RuntimeScaling`. Left: wall time on log-log
+    axes (Q = 5 ... 1000), the linear fit and a slope-1 reference. Right: the RMSE of the
+    containment error on the full solver grid over ``sweep.rmse_window`` (its label says
+    whether that is after the transient, or -- horizon shorter than the transient -- the last
+    20 % of the horizon, the RMSE after the transient being undefined), with the band.
     """
+    from matplotlib.ticker import NullLocator
+
+    from fodesign.metrics import BAND
+
     q = np.asarray(sweep.followers, dtype=float)
     wall = np.asarray(sweep.wall_time, dtype=float)
     fit = sweep.fit
-    fig, ax = _subplots(figsize=(7, 3.8), layout="constrained")
-    ax.bar(q, wall, width=0.6 * np.min(np.diff(q)) if len(q) > 1 else 1.0, color="tab:blue",
-           alpha=0.25, label="measured (bars)")  # fmt: skip
-    ax.plot(q, wall, "o", color="tab:blue", label="measured")
-    qq = np.linspace(0, q.max() * 1.05, 50)
-    ax.plot(
-        qq,
-        fit.slope * qq + fit.intercept,
-        "--",
-        color="k",
-        label=f"linear fit: {fit.slope * 1e3:.3g} ms/follower, R² = {fit.r2:.4f}",
-    )
+    fig, (ax, aq) = _subplots(1, 2, figsize=(10, 3.9), layout="constrained")
+    ax.loglog(q, wall, "o", color="tab:blue", label="measured (solver)")
+    qq = np.geomspace(q.min(), q.max(), 60)
+    line = fit.slope * qq + fit.intercept
+    ax.plot(qq[line > 0], line[line > 0], "--", color="k",
+            label=f"linear fit: {fit.slope * 1e3:.3g} ms/follower, R² = {fit.r2:.4f}")  # fmt: skip
+    ax.plot(qq, wall[0] * qq / q[0], ":", color="0.5", lw=0.9, label="slope 1 (linear)")
     ax.set_xlabel(f"followers Q (+{sweep.agents[0] - sweep.followers[0]} leaders)")
     ax.set_ylabel("solver wall time [s]")
-    ax.set_title(f"runtime vs agents: {sweep.base} copies, {sweep.t_end:g} s horizon, "
-                 f"h = {sweep.step:g} s", fontsize=9)  # fmt: skip
-    ax.set_xlim(0, q.max() * 1.05)
-    ax.set_ylim(0, None)
-    ax.grid(True, lw=0.3, alpha=0.5)
+    ax.set_title(f"runtime: {sweep.base} copies, {sweep.t_end:g} s, h = {sweep.step:g} s, "
+                 f"history {sweep.history}; log-log exponent {fit.exponent:.2f}",
+                 fontsize=8)  # fmt: skip
+    ax.grid(True, which="both", lw=0.3, alpha=0.5)
     ax.legend(fontsize=7, loc="upper left")
+
+    rm = np.array([np.nan if r is None else float(r) for r in sweep.rmse])
+    ok = np.isfinite(rm)
+    aq.semilogx(q[ok], rm[ok], "o-", color="tab:green", label="measured (every step)")
+    if (~ok).any():
+        aq.plot(q[~ok], np.full((~ok).sum(), BAND), "x", color="tab:red", ms=8,
+                label="blew up (no RMSE)")  # fmt: skip
+    aq.axhline(BAND, color="k", lw=0.7, ls=":", label=f"band {BAND:g}")
+    a, b = sweep.rmse_window
+    aq.set_xlabel("followers Q")
+    aq.set_ylabel("RMSE of dist(s_i, hull)")
+    if sweep.after_transient:
+        aq.set_title(f"containment quality: RMSE after the transient (t ≥ {a:g} s)", fontsize=8)
+    else:
+        aq.set_title(f"containment quality: RMSE over the last 20 % of the horizon "
+                     f"({a:g}-{b:g} s)", fontsize=8)  # fmt: skip
+        aq.text(0.02, 0.97, f"horizon {sweep.t_end:g} s < transient {sweep.transient:g} s:\n"
+                "the RMSE after the transient is undefined", transform=aq.transAxes,
+                va="top", fontsize=7, color="tab:red")  # fmt: skip
+    aq.set_ylim(0, None)
+    aq.grid(True, which="both", lw=0.3, alpha=0.5)
+    aq.legend(fontsize=7, loc="lower right")
+    for a_ in (ax, aq):  # the measured sizes as plain tick labels, not 6 x 10^0
+        a_.set_xticks(q, [f"{v:g}" for v in q], fontsize=7)
+        a_.xaxis.set_minor_locator(NullLocator())
     return fig
 
 

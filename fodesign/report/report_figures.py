@@ -85,9 +85,10 @@ def report_figures(
         out.append(("leaders", f))
     f = _make(
         "runtime_scaling",
-        "runtime vs number of agents",
+        "runtime and containment vs number of agents",
         "Solver wall time (model build excluded) of synthetic networks against the number "
-        "of followers, with the least-squares line (Figs. 12-13).",
+        "of followers, with the least-squares line (Figs. 12-13), and the RMSE of the "
+        "containment error of the same runs on every solver step (its window in the title).",
         fg.plot_runtime_scaling(scaling),
     )
     out.append(("runtime", f))

@@ -8,8 +8,16 @@ Section 6 claims "average computation time per update was < 1 ms in MATLAB" and 
   ctypes when a C compiler is available (the call overhead of ctypes is included, so it is an
   upper bound on the C time), else the symbolic CasADi Function (buffered call);
 - :func:`runtime_scaling` simulates synthetic networks
-  (:func:`fodesign.scenario.synthetic.scaled_scenario`) of several sizes on a short horizon and
-  fits the solver's measured wall time linearly in the number of followers.
+  (:func:`fodesign.scenario.synthetic.scaled_scenario`) of Q = 5 ... 1000 followers with the
+  short-memory history (``history="soe"``, memory O(K) per state, independent of the steps),
+  fits the solver's measured wall time linearly in the number of followers, and measures the
+  containment quality of each run: the RMSE of the containment error (eqs. (11)-(12)) on the
+  full solver grid (every step; no plotting stride) after the transient
+  (:data:`fodesign.metrics.TRANSIENT`), or -- when the horizon is shorter than the transient,
+  where that RMSE is undefined -- over the last :data:`TAIL_FRACTION` of the horizon, labelled
+  as such;
+- :func:`scaling_horizon` picks the sweep's default horizon: the longest one whose estimated
+  total cost (:func:`sweep_seconds`) fits :data:`SCALING_BUDGET` seconds.
 """
 
 from __future__ import annotations
@@ -22,7 +30,32 @@ from pathlib import Path
 
 import numpy as np
 
+from fodesign.errors import ScenarioError
+from fodesign.metrics import TRANSIENT
 from fodesign.scenario.model import Scenario
+
+#: Followers of the full report's sweep (issue 14: 5 ... 1000), and of ``--quick``.
+SIZES = (5, 10, 20, 50, 100, 200, 500, 1000)
+QUICK_SIZES = (5, 10, 20, 40)
+#: Total seconds the default horizon of the full sweep aims at (:func:`scaling_horizon`).
+SCALING_BUDGET = 120.0
+#: Horizon of the ``--quick`` sweep (s) when ``--scaling-horizon`` is not given.
+QUICK_HORIZON = 0.2
+#: Window of the quality measure when the horizon is shorter than the transient: its last 20 %.
+TAIL_FRACTION = 0.2
+#: A size is timed again (``repeats``) only while its runs are this short (s): cheap runs are
+#: the noisy ones, and repeating Q = 1000 would double the sweep.
+REPEAT_BELOW = 1.0
+#: Cost of a run besides the solver (:func:`sweep_seconds`), measured on synthetic ``repaired``
+#: networks (40 states per follower) of 200, 500 and 1000 followers on the shared 2-core
+#: machine (load 1-4): generating and building it, ~0.5 s + 3.75e-5 s per state;
+#: post-processing each grid row (controls, the observer error with the dense Laplacian blocks
+#: -- O(Q^2) per row --, the containment error), 7.5e-8 s per state and 2.2e-8 s per follower
+#: pair (23 ms per row at Q = 1000).
+BUILD_SECONDS = 0.5
+BUILD_SECONDS_PER_STATE = 3.75e-5
+POST_SECONDS_PER_ROW_STATE = 7.5e-8
+POST_SECONDS_PER_ROW_PAIR = 2.2e-8
 
 
 @dataclass(frozen=True)
@@ -50,7 +83,15 @@ class LinearFit:
 
 @dataclass(frozen=True)
 class RuntimeScaling:
-    """Solver wall time of synthetic networks against their number of followers (Fig. 12)."""
+    """Solver wall time and containment quality of synthetic networks against their number of
+    followers (Fig. 12).
+
+    ``rmse[k]``: the RMSE of the containment error of size ``k`` over ``rmse_window`` on the
+    full solver grid (``grid_points[k]`` samples, every step), None when the run blew up;
+    ``after_transient``: whether that window starts at the end of the transient (else it is the
+    last :data:`TAIL_FRACTION` of a horizon shorter than the transient, and the RMSE after the
+    transient is undefined); ``horizon_rule`` says how ``t_end`` was chosen.
+    """
 
     base: str
     seed: int
@@ -63,6 +104,14 @@ class RuntimeScaling:
     build_time: tuple[float, ...]
     completed: tuple[bool, ...]
     fit: LinearFit
+    history: str
+    horizon_rule: str
+    transient: float
+    after_transient: bool
+    rmse_window: tuple[float, float]
+    rmse: tuple[float | None, ...]
+    grid_points: tuple[int, ...]
+    soe_modes: tuple[int | None, ...]
 
 
 def _time_calls(fn: Callable[[], object], calls: int, repeats: int) -> float:
@@ -127,6 +176,112 @@ def linear_fit(x: Sequence[float], y: Sequence[float]) -> LinearFit:
     return LinearFit(float(slope), float(intercept), r2, exponent)
 
 
+def quality_window(t_end: float, transient: float = TRANSIENT) -> tuple[float, float, bool]:
+    """``(start, end, after_transient)`` of the RMSE window of a sweep run on ``[0, t_end]``.
+
+    ``[transient, t_end]`` when the horizon is longer than the transient; else the RMSE after
+    the transient is undefined and the window is the last :data:`TAIL_FRACTION` of the horizon,
+    ``[(1 - TAIL_FRACTION) t_end, t_end]`` (``after_transient`` False says so).
+    """
+    if t_end > transient:
+        return float(transient), float(t_end), True
+    # rounded: a start of 0.16000000000000003 would drop the grid sample at 0.16
+    return round((1.0 - TAIL_FRACTION) * float(t_end), 9), float(t_end), False
+
+
+def _states(base: str | Path, seed: int) -> tuple[float, float, float]:
+    """``(states at Q = 0, states per follower, step)`` of ``base``'s synthetic copies: affine
+    in Q, measured on one and two cycles of the base followers (no network is built)."""
+    from fodesign.scenario.synthetic import scaled_scenario
+    from fodesign.symbolic.network import layout_of
+
+    sc = _base(base)  # its copies keep its simulation settings
+    q0 = sc.n_followers
+    s1 = layout_of(scaled_scenario(q0, seed=seed, base=base)).size
+    s2 = layout_of(scaled_scenario(2 * q0, seed=seed, base=base)).size
+    per = (s2 - s1) / q0
+    return s1 - per * q0, per, float(sc.simulation.step)
+
+
+def _base(base: str | Path) -> Scenario:
+    from fodesign.scenario import load_scenario
+
+    return load_scenario(base)
+
+
+def sweep_seconds(
+    t_end: float, sizes: Sequence[int], *, states0: float, per_follower: float, step: float
+) -> float:
+    """Estimated wall seconds of a sweep over ``sizes`` followers on ``[0, t_end]``.
+
+    Per size with ``S = states0 + per_follower Q`` states and ``N = t_end / step`` steps: the
+    simulator's own estimate of the solver (:func:`fodesign.simulation.resources.estimate_run`,
+    ``history="soe"``, every step kept) plus the measured rest, ``BUILD_SECONDS +
+    BUILD_SECONDS_PER_STATE S + (N + 1) (POST_SECONDS_PER_ROW_STATE S +
+    POST_SECONDS_PER_ROW_PAIR Q^2)`` (build, then the post-processing of every kept row).
+    """
+    from fodesign.simulation.resources import estimate_run
+
+    total = 0.0
+    rows = math.ceil(t_end / step) + 1
+    for q in sizes:
+        states = int(round(states0 + per_follower * q))
+        solver = estimate_run(t_end, step, states, history="soe", save_every=1).seconds
+        rest = BUILD_SECONDS + BUILD_SECONDS_PER_STATE * states
+        rest += rows * (POST_SECONDS_PER_ROW_STATE * states + POST_SECONDS_PER_ROW_PAIR * q * q)
+        total += solver + rest
+    return total
+
+
+def scaling_horizon(
+    base: str | Path, sizes: Sequence[int], *, budget: float = SCALING_BUDGET, seed: int = 0
+) -> tuple[float, str]:
+    """The default horizon of the sweep and the rule that gave it.
+
+    The longest horizon, rounded down to 0.1 s (at least 0.1 s, at most the base scenario's
+    ``t_end``), whose estimated total :func:`sweep_seconds` is at most ``budget`` seconds:
+    the cost is affine in the horizon, so ``(budget - fixed) / per_second``.
+    """
+    s0, per, h = _states(base, seed)
+    kw = {"states0": s0, "per_follower": per, "step": h}
+    fixed = sweep_seconds(h, sizes, **kw)  # one step: the build part, and one row
+    per_second = (sweep_seconds(1.0 + h, sizes, **kw) - fixed) / 1.0
+    cap = float(_base(base).simulation.t_end)
+    raw = (budget - fixed) / per_second if per_second > 0 else cap
+    horizon = min(cap, max(0.1, math.floor(raw * 10.0 + 1e-9) / 10.0))
+    est = sweep_seconds(horizon, sizes, **kw)
+    rule = (f"default: the longest horizon (a multiple of 0.1 s) whose estimated sweep cost -- "
+            f"the simulator's solver estimate (fodesign.simulation.resources.estimate_run, "
+            f"history soe) plus the measured build and per-row post-processing -- fits "
+            f"{budget:g} s; estimated {est:.0f} s for Q = {min(sizes)}..{max(sizes)}")  # fmt: skip
+    return horizon, rule
+
+
+def check_scaling_horizon(
+    base: str | Path, sizes: Sequence[int], t_end: float, *, limit: float | None = None,
+    seed: int = 0,
+) -> None:  # fmt: skip
+    """Refuse (``ScenarioError`` on ``--scaling-horizon``) a horizon whose largest network
+    would not fit ``limit`` bytes (default: half the machine's memory): the quality measure
+    keeps every step (the full grid), so the saved rows grow with the horizon even though the
+    ``soe`` history does not."""
+    from fodesign.simulation.resources import default_memory_limit, estimate_run, format_bytes
+
+    lim = default_memory_limit() if limit is None else float(limit)
+    s0, per, h = _states(base, seed)
+    q = max(sizes)
+    states = int(round(s0 + per * q))
+    est = estimate_run(t_end, h, states, history="soe", save_every=1)
+    if est.bytes > lim:
+        one = estimate_run(1.0, h, states, history="soe", save_every=1).bytes
+        two = estimate_run(2.0, h, states, history="soe", save_every=1).bytes
+        most = 1.0 + (lim - one) / max(two - one, 1.0)
+        raise ScenarioError("--scaling-horizon", (
+            f"expected at most ~{max(most, 0.0):.3g} s: Q = {q} followers ({states} states) keep "
+            f"every step for the full-grid RMSE, {format_bytes(est.bytes)} at {t_end:g} s, more "
+            f"than {format_bytes(lim)}"))  # fmt: skip
+
+
 def runtime_scaling(
     base: str | Path,
     sizes: Sequence[int],
@@ -134,41 +289,66 @@ def runtime_scaling(
     t_end: float,
     seed: int = 0,
     repeats: int = 1,
+    horizon_rule: str = "",
     progress: Callable[[str], object] | None = None,
 ) -> RuntimeScaling:
-    """Solver wall time of synthetic networks with ``sizes`` followers cycling ``base``'s models.
+    """Solver wall time and containment quality of synthetic networks with ``sizes`` followers
+    cycling ``base``'s models, on ``[0, t_end]`` with ``history="soe"``.
 
-    Each size is simulated ``repeats`` times and the smallest wall time kept (the machine is
-    shared: the minimum is the least disturbed measurement).
+    A size is simulated again, up to ``repeats`` times, while its runs take less than
+    :data:`REPEAT_BELOW` solver seconds, and the smallest wall time kept (the machine is shared:
+    the minimum is the least disturbed measurement). Every run keeps every step
+    (``save_every=1``): the RMSE (:func:`fodesign.metrics.rmse`) of the containment error is
+    taken on the full solver grid over :func:`quality_window`.
 
     Returns
     -------
     RuntimeScaling
-        ``wall_time`` is solver seconds (model build excluded, in ``build_time``); ``fit`` is
-        :func:`linear_fit` of wall time on followers.
+        ``wall_time`` is solver seconds (model build and post-processing excluded, in
+        ``build_time``); ``fit`` is :func:`linear_fit` of wall time on followers.
     """
     from fodesign.scenario.synthetic import scaled_scenario
-    from fodesign.simulation import simulate
 
-    walls, builds, agents, done = [], [], [], []
+    start, end, after = quality_window(float(t_end))
+    rows: list[dict] = []
     step = None
     for q in sizes:
         if progress is not None:
-            progress(f"runtime sweep: Q = {q} followers, {t_end:g} s")
+            progress(f"runtime sweep: Q = {q} followers, {t_end:g} s, history soe")
         sc = scaled_scenario(int(q), seed=seed, base=base)
         step = sc.simulation.step
-        best_wall, best_build = math.inf, math.inf
-        for _ in range(max(1, int(repeats))):
-            t0 = time.perf_counter()
-            tr = simulate(sc, t_end=t_end, save_every=max(1, math.ceil(t_end / step / 200)))
-            total = time.perf_counter() - t0
-            best_wall = min(best_wall, float(tr.wall_time))
-            best_build = min(best_build, float(total - tr.wall_time))
-        walls.append(best_wall)
-        builds.append(best_build)
-        agents.append(sc.n_followers + sc.n_leaders)
-        done.append(tr.blowup is None)
-    return RuntimeScaling(base=str(base), seed=seed, t_end=float(t_end), step=step,
-                          repeats=int(repeats), followers=tuple(int(q) for q in sizes),
-                          agents=tuple(agents), wall_time=tuple(walls), build_time=tuple(builds),
-                          completed=tuple(done), fit=linear_fit(list(sizes), walls))  # fmt: skip
+        rows.append(_time_size(sc, float(t_end), start, repeats))
+    walls = [r["wall"] for r in rows]
+    return RuntimeScaling(
+        base=str(base), seed=seed, t_end=float(t_end), step=step, repeats=int(repeats),
+        followers=tuple(int(q) for q in sizes), agents=tuple(r["agents"] for r in rows),
+        wall_time=tuple(walls), build_time=tuple(r["build"] for r in rows),
+        completed=tuple(r["done"] for r in rows), fit=linear_fit(list(sizes), walls),
+        history="soe", horizon_rule=horizon_rule, transient=float(TRANSIENT),
+        after_transient=after, rmse_window=(start, end), rmse=tuple(r["rmse"] for r in rows),
+        grid_points=tuple(r["grid"] for r in rows), soe_modes=tuple(r["modes"] for r in rows),
+    )  # fmt: skip
+
+
+def _time_size(sc: Scenario, t_end: float, start: float, repeats: int) -> dict:
+    """Best solver wall time of ``sc`` over its runs, and the quality of the first run."""
+    from fodesign.metrics import rmse
+    from fodesign.simulation import simulate
+
+    out = {"wall": math.inf, "build": math.inf, "agents": sc.n_followers + sc.n_leaders}
+    for k in range(max(1, int(repeats))):
+        t0 = time.perf_counter()
+        tr = simulate(sc, t_end=t_end, history="soe", save_every=1)
+        if k == 0:  # the trajectory is the same every time: its quality once, on every step
+            out["done"] = tr.blowup is None
+            out["grid"] = len(tr.t)
+            out["modes"] = tr.options["solver_stats"].get("soe_modes")
+            out["rmse"] = (rmse(tr.t, tr.containment_error, after=start) if out["done"]
+                           else None)  # fmt: skip
+        total = time.perf_counter() - t0
+        out["wall"] = min(out["wall"], float(tr.wall_time))
+        out["build"] = min(out["build"], float(total - tr.wall_time))
+        del tr  # before the next run: a large network's rows are hundreds of MB
+        if out["wall"] >= REPEAT_BELOW:
+            break
+    return out

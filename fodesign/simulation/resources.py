@@ -15,6 +15,9 @@ With ``history="soe"`` (issue 14) the history is the solver's own estimate
 ``HISTORIES["soe"].memory(N, dim, n_orders, soe_tol)`` -- O(K) per state, independent of N --
 and only the saved rows grow with N: the solver is handed ``save_every`` and keeps every
 ``save_every``-th row (plus ring buffers over the largest delay, counted in the block part).
+Each saved row costs :data:`BYTES_PER_SAVED_ROW_STATE` per state (the row, its Trajectory copy
+and the post-processing buffers, CasADi's included: a peak-RSS measurement, not tracemalloc);
+with ``save_every = 1`` the solver also keeps every row's delay samples, as the full history.
 """
 
 from __future__ import annotations
@@ -46,6 +49,13 @@ CHUNK_ROWS = 4096
 #: d(t), tau(t) blocks and their stencils. Measured with tracemalloc on synthetic ``repaired``
 #: networks: 16 KiB at Q = 1000 (40 006 states), 17 KiB at Q = 50; 24 KiB leaves a margin.
 BYTES_PER_STATE_SHORT = 24 * 1024
+#: Bytes per saved row and state of a short-memory run: the solver's row (8 B), its copy in the
+#: Trajectory and the post-processing of the saved rows (the controls through a mapped CasADi
+#: Function, whose buffers tracemalloc does not see; the observer error). Peak RSS of
+#: ``fodesign simulate`` (synthetic ``repaired``, history soe, --save-every 1, T = 2 s): 1572
+#: MiB at Q = 200 and 3161 MiB at Q = 400, ~90 B per row and state in-process beyond the
+#: blocks; the former 3 x 8 B estimated 624 and 1184 MiB (-60 %), 72 B gives 1719 and 3373 MiB.
+BYTES_PER_SAVED_ROW_STATE = 72
 BYTES_PER_CHUNK_STATE = 24
 #: Fixed part (CasADi Functions, scratch of the FFT): small next to a long run.
 BYTES_FIXED = 64 * 2**20
@@ -126,9 +136,13 @@ def estimate_run(t_end: float, step: float, states: int, *, evals_per_step: floa
     n = int(min(steps, 1e15))  # the mode count grows like log(T/h): capped, still arithmetic
     hist = float(HISTORIES["soe"].memory(n, int(states), int(n_orders), tol))
     modes = hist / (8.0 * max(int(states), 1))  # ~K + local part per state
-    # the saved rows, their copy in the Trajectory and the temporaries of its post-processing
-    kept = 3.0 * (rows / max(int(save_every), 1) + 2.0) * 8.0 * states
-    need = hist + kept + BYTES_PER_STATE_SHORT * states + BYTES_FIXED
+    # the saved rows, their copy in the Trajectory and the buffers of its post-processing
+    every = max(int(save_every), 1)  # the solver's count: every k-th row and the last one
+    saved = math.floor(steps / every) + 1.0 + (1.0 if steps % every else 0.0)
+    kept = saved * BYTES_PER_SAVED_ROW_STATE * states
+    # every row kept: the solver also keeps every row's d(t), tau(t) samples (fde.grid.sample)
+    full = rows * BYTES_PER_CHUNK_STATE * states if int(save_every) == 1 else 0.0
+    need = hist + kept + full + BYTES_PER_STATE_SHORT * states + BYTES_FIXED
     secs += rows * states * modes * SECONDS_PER_STEP_STATE_MODE
     return Estimate(steps=float(steps), states=int(states), bytes=need, seconds=secs,
                     history="soe")  # fmt: skip

@@ -29,6 +29,7 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from scipy import sparse
 
 from fodesign.errors import ScenarioError
 from fodesign.scenario.model import Scenario, SwitchingSpec
@@ -106,6 +107,10 @@ def schedule(sw: SwitchingSpec, n_modes: int, *, step: float, t_end: float
     return per, mode_sequence(sw, n_modes, n_steps // per + 2)
 
 
+#: Saved rows per sparse product in :func:`observer_error_norm` (bounds its temporary memory).
+CHUNK_ROWS = 2048
+
+
 def observer_error_norm(scenario: Scenario, t: np.ndarray, Y: np.ndarray, *, step: float,
                         t_end: float) -> np.ndarray:  # fmt: skip
     """``||Ytil(t)||`` of (7), (13) with the Laplacian blocks of the mode active at each ``t``.
@@ -127,12 +132,17 @@ def observer_error_norm(scenario: Scenario, t: np.ndarray, Y: np.ndarray, *, ste
     O = Y[:, lay.observer_offset : lay.adaptive_offset].reshape(T, lay.n_followers, lay.n_state)
     V = Y[:, lay.leader_offset : lay.observer_offset].reshape(T, lay.n_leaders, lay.n_state)
     out = np.empty(T)
+    q, r, n = lay.n_followers, lay.n_leaders, lay.n_state
     for k in np.unique(act):
         rows = np.flatnonzero(act == k)
-        om1, om2 = blocks[k]
-        ytil = (np.einsum("ij,tjn->tin", om1, O[rows])
-                + np.einsum("ik,tkn->tin", om2, V[rows]))  # fmt: skip
-        out[rows] = np.sqrt((ytil**2).sum(axis=(1, 2)))
+        om1, om2 = (sparse.csr_matrix(b) for b in blocks[k])  # O(edges) per row, not O(Q^2)
+        for c in range(0, len(rows), CHUNK_ROWS):
+            sel = rows[c : c + CHUNK_ROWS]
+            m = len(sel)
+            o = O[sel].transpose(1, 0, 2).reshape(q, m * n)
+            v = V[sel].transpose(1, 0, 2).reshape(r, m * n)
+            ytil = (om1 @ o + om2 @ v).reshape(q, m, n)
+            out[sel] = np.sqrt((ytil**2).sum(axis=(0, 2)))
     return out
 
 

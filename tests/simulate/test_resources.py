@@ -134,9 +134,13 @@ def test_soe_estimate_is_the_solvers_history_plus_the_kept_rows():
     b = estimate_run(500.0, 1e-3, 40_006, history="soe", save_every=500_000, n_orders=2)
     fft = estimate_run(50.0, 1e-3, 40_006, history="fft")
     hist = HISTORIES["soe"].memory(50_000, 40_006, 2, 1e-10)
-    # the history, two saved rows (first and last, thrice: solver, Trajectory, post-processing)
+    # the history, two saved rows (first and last: solver, Trajectory, post-processing)
     # and the per-state buffers of a short run
-    rest = 3 * 2 * 8 * 40_006 + res.BYTES_PER_STATE_SHORT * 40_006 + res.BYTES_FIXED
+    rest = (
+        2 * res.BYTES_PER_SAVED_ROW_STATE * 40_006
+        + res.BYTES_PER_STATE_SHORT * 40_006
+        + res.BYTES_FIXED
+    )
     assert a.bytes == pytest.approx(hist + rest, rel=1e-3)
     assert b.bytes < 1.1 * a.bytes  # ten times the steps, the same memory (modes ~ log T/h)
     assert fft.bytes > 20 * a.bytes and a.history == "soe" and fft.history == "fft"

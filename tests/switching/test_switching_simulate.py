@@ -116,7 +116,8 @@ def test_observer_error_uses_the_active_mode(fixed, switching):
 
     a = simulate(fixed, t_end=0.02, step=H)
     got = observer_error_norm(fixed, a.t, a.y, step=H, t_end=0.02)
-    assert np.array_equal(got, fixed_norm(fixed, a.y))
+    # a sparse product vs the dense einsum: equal to rounding (summation order differs)
+    np.testing.assert_allclose(got, fixed_norm(fixed, a.y), rtol=1e-14, atol=0)
     sc = replace(switching, topology=replace(switching.topology,
                                               switching=SwitchingSpec(0.01)))  # fmt: skip
     b = simulate(sc, t_end=0.02, step=H)
@@ -124,8 +125,8 @@ def test_observer_error_uses_the_active_mode(fixed, switching):
     assert np.array_equal(b.observer_error, per_mode)  # what the trajectory records
     first = fixed_norm(replace(sc, edges=sc.modes[0].edges, topology=None), b.y)
     second = fixed_norm(replace(sc, edges=sc.modes[1].edges, topology=None), b.y)
-    assert np.array_equal(per_mode[:10], first[:10])  # nominal on [0, 0.01)
-    assert np.array_equal(per_mode[10:20], second[10:20])  # leader_loss on [0.01, 0.02)
+    np.testing.assert_allclose(per_mode[:10], first[:10], rtol=1e-14)  # nominal on [0, 0.01)
+    np.testing.assert_allclose(per_mode[10:20], second[10:20], rtol=1e-14)  # leader_loss
     assert not np.allclose(per_mode[10:20], first[10:20])
 
 

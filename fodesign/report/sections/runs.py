@@ -147,22 +147,59 @@ def leaders(report) -> Section:
     )
 
 
+def _rmse_header(sw) -> str:
+    a, b = sw.rmse_window
+    return (f"RMSE after transient (t ≥ {num(a)} s)" if sw.after_transient
+            else f"RMSE, last 20 % of horizon ({num(a)}-{num(b)} s)")  # fmt: skip
+
+
+def _quality_text(sw) -> str:
+    """Does the method still contain at scale? The sweep's RMSE, its window, the answer."""
+    from fodesign.metrics import BAND
+
+    done = [(q, r) for q, r in zip(sw.followers, sw.rmse, strict=True) if r is not None]
+    a, b = sw.rmse_window
+    if sw.after_transient:
+        where = f"after the transient (t ≥ {num(a)} s)"
+    else:
+        where = (f"over the last 20 % of the horizon ({num(a)}-{num(b)} s) -- the horizon is "
+                 f"shorter than the {num(sw.transient)} s transient, so the RMSE after the "
+                 f"transient is undefined; this window still lies in the transient")  # fmt: skip
+    text = (f"Containment quality of the same runs: RMSE of the containment error "
+            f"dist(s_i, Co{{v_k}}) (eqs. (11)-(12)) on the full solver grid (every step, "
+            f"{sw.grid_points[0] if sw.grid_points else 0} samples per run) {where}.")  # fmt: skip
+    if not done:
+        return text + " Every run blew up: no RMSE."
+    inside = [q for q, r in done if r <= BAND]
+    lost = [q for q, c in zip(sw.followers, sw.completed, strict=True) if not c]
+    text += (f" It is {num(done[0][1])} at Q = {done[0][0]} and {num(done[-1][1])} at "
+             f"Q = {done[-1][0]} (band {num(BAND)}); within the band at "
+             f"{len(inside)} of {len(sw.followers)} sizes")  # fmt: skip
+    text += f"; blew up at Q = {', '.join(map(str, lost))}." if lost else "."
+    return text
+
+
 @SECTIONS.decorator("runtime", display="Cost")
 def runtime(report) -> Section:
     """Runtime against the number of agents (Fig. 12) and time per update (section 6)."""
     sw, pu = report.scaling, report.per_update
     fit = sw.fit
-    rows = tuple(((str(q),), (str(a),), (seconds(w),), (seconds(b),), ("yes" if c else "no",))
-                 for q, a, w, b, c in zip(sw.followers, sw.agents, sw.wall_time, sw.build_time,
-                                          sw.completed, strict=True))  # fmt: skip
+    rows = tuple(((str(q),), (str(a),), (seconds(w),), (seconds(b),), ("yes" if c else "no",),
+                  ("-" if r is None else num(r),), (str(g),))
+                 for q, a, w, b, c, r, g in zip(sw.followers, sw.agents, sw.wall_time,
+                                                sw.build_time, sw.completed, sw.rmse,
+                                                sw.grid_points, strict=True))  # fmt: skip
     blocks = [
         Paragraph(rich("Runtime sweep on synthetic copies of ", code(sw.base),
-                       f" (random topology, seed {sw.seed}), {num(sw.t_end)} s horizon, "
-                       f"h = {num(sw.step)} s: linear fit {num(fit.slope * 1e3)} ms per "
+                       f" (random topology, seed {sw.seed}), {num(sw.t_end)} s horizon "
+                       f"({sw.horizon_rule}), h = {num(sw.step)} s, short-memory history "
+                       f"{sw.history}: linear fit {num(fit.slope * 1e3)} ms per "
                        f"follower + {num(fit.intercept)} s, R² = {fit.r2:.4f}, log-log "
                        f"exponent {num(fit.exponent)}.")),
-        Table((("followers Q",), ("agents",), ("solver wall time",), ("model build",),
-               ("completed",)), rows, frozenset({0, 1, 2, 3})),
+        Paragraph((_quality_text(sw),)),
+        Table((("followers Q",), ("agents",), ("solver wall time",),
+               ("model build + post-processing",), ("completed",), (_rmse_header(sw),),
+               ("grid samples",)), rows, frozenset({0, 1, 2, 3, 5, 6})),
         Paragraph((f"Time per controller update: {pu.how}.",)),
         Table((("follower",), ("time per call",)),
               tuple(((f,), (seconds(s),)) for f, s in pu.per_follower.items())
