@@ -4,7 +4,9 @@ Both track the containment reference ``r_i = sum_k xi_ik v_k`` (:func:`fodesign.
 with integer-order states and run on the same plants, faults and delays as the proposed controller.
 They are registered in :data:`fodesign.simulation.CONTROLLERS` (``fodesign.simulate(scenario,
 controller="pid")`` / ``"type1"``); this package never imports the simulator. See :mod:`.base` for
-the contract, :mod:`.pid` and :mod:`.type1` for the laws and their documented defaults.
+the contract, :mod:`.pid` and :mod:`.type1` for the laws and their documented defaults. Their
+parameters (per-axis gains, anti-windup, scalings) are scenario data, the optional ``baselines``
+section (:mod:`fodesign.scenario.baselines`), which the registered builders read.
 """
 
 from fodesign.baselines.base import Baseline, BaselineModel, baseline_network

@@ -18,7 +18,7 @@ open plant model ``rhs_plant``; its state is ``[plants, leaders, x_1 .. x_Q]``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -28,6 +28,22 @@ import numpy as np
 from fodesign.graph import hull_weights
 from fodesign.scenario.model import Scenario
 from fodesign.symbolic.network import Layout, build_network
+
+
+def per_axis(value: object, n: int, field: str, *, positive: bool = False) -> tuple[float, ...]:
+    """``n`` gains from a number (every axis) or a sequence of ``n`` numbers, each >= 0
+    (> 0 when ``positive``); errors name ``field`` or ``field[k]``."""
+    from fodesign.errors import ScenarioError
+    from fodesign.options import number
+
+    if isinstance(value, Sequence | np.ndarray) and not isinstance(value, str):
+        vals = list(value.ravel()) if isinstance(value, np.ndarray) else list(value)
+        if len(vals) != n:
+            raise ScenarioError(field, f"expected a number or {n} numbers (one per state "
+                                       f"component), got {len(vals)}")  # fmt: skip
+        return tuple(number(v, f"{field}[{k}]", lo=0.0, lo_open=positive)
+                     for k, v in enumerate(vals))  # fmt: skip
+    return (number(value, field, lo=0.0, lo_open=positive),) * n
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,14 +64,14 @@ class Baseline:
         ``initial(e0) -> x0`` from the initial tracking error (e.g. a derivative filter
         started at ``e0`` so there is no derivative kick).
     parameters : mapping
-        The gains and scalings, for the record.
+        The gains and scalings, for the record (a number, or a list per axis).
     """
 
     name: str
     law: ca.Function
     state_labels: tuple[str, ...]
     initial: Callable[[np.ndarray], np.ndarray]
-    parameters: Mapping[str, float] = field(default_factory=dict)
+    parameters: Mapping[str, object] = field(default_factory=dict)
 
     @property
     def n_states(self) -> int:

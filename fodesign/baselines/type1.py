@@ -25,10 +25,16 @@ The output is odd, ``c(-e, -de) = -c(e, de)``, and non-decreasing in ``e`` for s
 *not* monotone everywhere: at large rates it dips slightly (by < 1e-3) as ``e_n`` crosses a set
 centre (tests/baselines/test_type1.py shows one, confirmed by an independent grid reference).
 
-Defaults (not in the paper): ``u_max = 20``; ``e_scale`` and ``de_scale`` chosen so that the
-small-signal gains ``du/de`` and ``du/de_dot`` at the origin equal the PID's ``K_p = 0.8`` and
-``K_d = 0.2`` (the slope of ``c`` at 0 is 3/2 in each input alone); ``T_f = 0.05`` s as for the
-PID.
+The scalings are the tunable parameters (scenario data ``baselines.type1``: ``input_scale`` =
+``e_scale``, ``rate_scale`` = ``de_scale``, ``output_scale`` = ``u_max``), each a number or one
+per state component (per axis), shared by all followers. The small-signal gains at the origin
+are ``du/de = 1.5 u_max / (5/6) / e_scale`` and ``du/de_dot = 1.5 u_max / (5/6) / de_scale``
+(the slope of ``c`` at 0 is 3/2 in each input alone); ``u_max`` alone sets the saturation level.
+
+Defaults (not in the paper): ``u_max = 20``; ``e_scale`` and ``de_scale`` chosen so that those
+small-signal gains equal the PID's section 5.2 ``K_p = 0.8`` and ``K_d = 0.2`` (``e_scale =
+45``, ``de_scale = 180``: the scenario data's defaults; :func:`type1_baseline` called without
+them derives them from its ``u_max`` the same way); ``T_f = 0.05`` s as for the PID.
 """
 
 from __future__ import annotations
@@ -36,16 +42,15 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from fodesign.baselines.base import Baseline
-from fodesign.baselines.pid import FILTER_TIME, KD, KP
+from fodesign.baselines.base import Baseline, per_axis
 from fodesign.options import integer, positive
+from fodesign.scenario.baselines import FILTER_TIME, KD, KP, U_MAX, Gain
 
 CENTERS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 HALF_WIDTH = 0.5
 #: rule table: output set index of (error set, derivative set), standard diagonal PD table
 RULES = tuple(tuple(min(max(a + b - 2, 0), 4) for b in range(5)) for a in range(5))
 SATURATED = 5.0 / 6.0  # c(1, 1): centroid of the PB triangle on [0.5, 1]
-U_MAX = 20.0
 SMALL_SIGNAL_SLOPE = 1.5  # dc/de_n = dc/dde_n at the origin, one-sided limit (tested)
 _SORT5 = ((0, 1), (3, 4), (2, 4), (2, 3), (0, 3), (0, 2), (1, 4), (1, 3), (1, 2))
 
@@ -104,38 +109,48 @@ def mamdani_function() -> ca.Function:
 def type1_law(
     n: int,
     *,
-    e_scale: float,
-    de_scale: float,
-    u_max: float = U_MAX,
+    e_scale: Gain,
+    de_scale: Gain,
+    u_max: Gain = U_MAX,
     filter_time: float = FILTER_TIME,
 ) -> ca.Function:
-    """``type1(e, x) -> (u, dx)`` with ``x = x_f`` (n), the derivative filter states."""
-    es, ds = positive(e_scale, "e_scale"), positive(de_scale, "de_scale")
-    um, tf = positive(u_max, "u_max"), positive(filter_time, "filter_time")
+    """``type1(e, x) -> (u, dx)`` with ``x = x_f`` (n), the derivative filter states.
+
+    ``e_scale``, ``de_scale``, ``u_max`` (> 0): a number or ``n`` numbers, one per component.
+    """
+    es = per_axis(e_scale, n, "e_scale", positive=True)
+    ds = per_axis(de_scale, n, "de_scale", positive=True)
+    um = per_axis(u_max, n, "u_max", positive=True)
+    tf = positive(filter_time, "filter_time")
     e, x = ca.SX.sym("e", n), ca.SX.sym("x", n)
     de = (e - x) / tf
-    u = ca.vertcat(*[mamdani_expression(e[k] / es, de[k] / ds) for k in range(n)])
-    return ca.Function("type1", [e, x], [um / SATURATED * u, de], ["e", "x"], ["u", "dx"])
+    u = ca.vertcat(*[um[k] / SATURATED * mamdani_expression(e[k] / es[k], de[k] / ds[k])
+                     for k in range(n)])  # fmt: skip
+    return ca.Function("type1", [e, x], [u, de], ["e", "x"], ["u", "dx"])
+
+
+def _record(g: tuple[float, ...]) -> float | list[float]:
+    return g[0] if len(set(g)) == 1 else list(g)
 
 
 def type1_baseline(
     n: int,
     *,
-    e_scale: float | None = None,
-    de_scale: float | None = None,
-    u_max: float = U_MAX,
+    e_scale: Gain | None = None,
+    de_scale: Gain | None = None,
+    u_max: Gain = U_MAX,
     filter_time: float = FILTER_TIME,
 ) -> Baseline:
-    """The type-1 fuzzy baseline for ``n``-dimensional followers.
+    """The type-1 fuzzy baseline for ``n``-dimensional followers (shared by all followers).
 
     Parameters
     ----------
     n : int
         State dimension per follower.
-    e_scale, de_scale : float, optional
+    e_scale, de_scale : float or sequence of n floats, optional
         Error and derivative at which the inputs saturate; default: small-signal gains equal
         to the PID's ``K_p`` and ``K_d`` (``e_scale = 1.5 u_max / (5/6) / K_p`` etc.).
-    u_max : float
+    u_max : float or sequence of n floats
         Output magnitude at full saturation (default 20, not in the paper).
     filter_time : float
         Derivative filter time constant.
@@ -146,10 +161,12 @@ def type1_baseline(
         States ``filt1..filtn`` per follower.
     """
     n = integer(n, "n", lo=1)
-    um = positive(u_max, "u_max")
-    gain = um / SATURATED * SMALL_SIGNAL_SLOPE
-    es = gain / KP if e_scale is None else e_scale
-    ds = gain / KD if de_scale is None else de_scale
+    um = per_axis(u_max, n, "u_max", positive=True)
+    gain = [u / SATURATED * SMALL_SIGNAL_SLOPE for u in um]
+    es = tuple(g / KP for g in gain) if e_scale is None else per_axis(
+        e_scale, n, "e_scale", positive=True)  # fmt: skip
+    ds = tuple(g / KD for g in gain) if de_scale is None else per_axis(
+        de_scale, n, "de_scale", positive=True)  # fmt: skip
     law = type1_law(n, e_scale=es, de_scale=ds, u_max=um, filter_time=filter_time)
 
     def initial(e0: np.ndarray) -> np.ndarray:
@@ -157,5 +174,6 @@ def type1_baseline(
 
     return Baseline(name="type1", law=law, state_labels=tuple(f"filt{k + 1}" for k in range(n)),
                     initial=initial,
-                    parameters={"e_scale": float(es), "de_scale": float(ds), "u_max": um,
+                    parameters={"e_scale": _record(es), "de_scale": _record(ds),
+                                "u_max": _record(um),
                                 "filter_time": float(filter_time)})  # fmt: skip

@@ -42,6 +42,7 @@ from pathlib import Path
 
 from fodesign.errors import ScenarioError, echo
 from fodesign.options import integer, name, positive
+from fodesign.scenario.baselines import default_data as baselines_defaults
 from fodesign.scenario.load import parse_yaml, scenario_from_data, scenario_text
 
 BUILTIN_PACKAGE = "fodesign.sweep.builtin"
@@ -54,6 +55,7 @@ DISTRIBUTIONS = ("uniform", "normal", "choice")
 METRICS = (
     "rmse", "rmse_after_transient", "settling_time", "overshoot_percent", "rejection_onset",
     "rejection_clearance", "observer_convergence", "control_effort", "final_error", "max_abs_u",
+    "itae",
 )  # fmt: skip
 #: Largest campaign (cases x grid cells) accepted: a typo must not queue a billion tasks.
 MAX_CASES = 1_000_000
@@ -130,11 +132,41 @@ def split_path(path: str) -> tuple[str, ...]:
     return parts
 
 
+#: Optional scenario sections a campaign may set although the base file leaves them out: each
+#: with its keys and defaults (missing mappings on the way are created when a case is built).
+#: Only these keys are known there, so a misspelled one is still an unknown path.
+OPTIONAL_SECTIONS: Mapping[str, Mapping] = {"baselines": baselines_defaults()}
+
+
+def _optional(where: tuple) -> object:
+    """The default at ``where`` inside :data:`OPTIONAL_SECTIONS`, or None."""
+    node: object = OPTIONAL_SECTIONS
+    for k in where:
+        if not isinstance(node, Mapping) or k not in node:
+            return None
+        node = node[k]
+    return node
+
+
+def _mapping_keys(node: object, prefix: tuple) -> list | None:
+    """The keys a path may take below ``prefix``: the data's, and those of an optional section
+    the data leaves out (None: ``node`` is no mapping and no optional section is there)."""
+    opt = _optional(prefix)
+    if not isinstance(node, Mapping) and not (node is None and isinstance(opt, Mapping)):
+        return None
+    keys = list(node) if isinstance(node, Mapping) else []
+    if isinstance(opt, Mapping):
+        keys += [k for k in opt if k not in keys]
+    return keys
+
+
 def expand_path(data: object, path: str, field: str) -> list[tuple]:
     """Every concrete leaf (a tuple of keys and indices) that ``path`` selects in ``data``.
 
     A segment that matches nothing is an unknown path: a value that the base scenario leaves
-    to its default must be written into the base file before a campaign can vary it.
+    to its default must be written into the base file before a campaign can vary it, except
+    in an optional section (:data:`OPTIONAL_SECTIONS`, e.g. ``baselines.pid.kp``), whose keys
+    are known without it.
     """
     parts = split_path(path)
     found: list[tuple] = [()]
@@ -142,8 +174,9 @@ def expand_path(data: object, path: str, field: str) -> list[tuple]:
         nxt = []
         for prefix in found:
             node = get_at(data, prefix)
-            if isinstance(node, Mapping):
-                keys = [k for k in node if isinstance(k, str) and fnmatch.fnmatchcase(k, seg)]
+            mkeys = _mapping_keys(node, prefix)
+            if mkeys is not None:
+                keys = [k for k in mkeys if isinstance(k, str) and fnmatch.fnmatchcase(k, seg)]
                 nxt.extend(prefix + (k,) for k in keys)
             elif isinstance(node, Sequence) and not isinstance(node, str):
                 if seg == "*":
@@ -159,16 +192,25 @@ def expand_path(data: object, path: str, field: str) -> list[tuple]:
 
 
 def get_at(data: object, where: tuple) -> object:
-    """The value at a concrete path."""
+    """The value at a concrete path (a key the data leaves out: its optional default, or
+    None)."""
     node = data
     for k in where:
-        node = node.get(k) if isinstance(node, Mapping) else node[k]
+        if node is None or (isinstance(node, Mapping) and k not in node):
+            return _optional(where)
+        node = node[k]
     return node
 
 
 def set_at(data: object, where: tuple, value: object) -> None:
-    """Set the value at a concrete path in place."""
-    node = get_at(data, where[:-1])
+    """Set the value at a concrete path in place, creating the mappings of an optional
+    section the data leaves out (``baselines`` and ``baselines.pid`` for
+    ``baselines.pid.kp``)."""
+    node = data
+    for k in where[:-1]:
+        if isinstance(node, Mapping) and node.get(k) is None:
+            node[k] = {}
+        node = node[k]
     node[where[-1]] = value
 
 
