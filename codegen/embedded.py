@@ -31,7 +31,13 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from codegen.generate import GeneratedController, _ident, _macro, generate_controller
+from codegen.generate import (
+    GeneratedController,
+    _ident,
+    _macro,
+    check_supported,
+    generate_controller,
+)
 from codegen.soe import (
     MAX_MODES,
     SoeKernel,
@@ -135,7 +141,6 @@ def _check_error(soe: SoeKernel, dt: float) -> float:
 def _step_sources(sc: Scenario, gen: GeneratedController, soe: SoeKernel, common: dict):
     i = gen.index
     nb = in_neighbors(sc, i)
-    c = sc.controller
     n = sc.n_state
     fol = sc.followers[i]
     mapping = dict(
@@ -158,17 +163,26 @@ def _step_sources(sc: Scenario, gen: GeneratedController, soe: SoeKernel, common
         inv_gamma_a1=_num(1.0 / math.gamma(fol.order + 1.0)),
         weight_sum=_num(math.fsum(soe.weights)),
         obs0=", ".join(_num(v) for v in fol.observer_initial),
-        beta0=_num(c.initial_beta),
-        mu0=_num(c.initial_mu),
-        n_hat0=_num(c.initial_n_hat),
-        m_hat0=_num(c.initial_m_hat),
-        xi0=_num(c.initial_xi),
+        **_initial_values(sc, i),
     )
     return (
         _template("step.h.in").substitute(mapping),
         _template("step.c.in").substitute(mapping),
         mapping,
     )
+
+
+def _initial_values(sc: Scenario, i: int) -> dict[str, str]:
+    """Follower ``i``'s initial adaptive states (``controller.initial``) as C literals."""
+    from fodesign.symbolic.network import initial_adaptive
+
+    row = initial_adaptive(sc)[i]  # beta, mu, n_hat, m_hat, xi_lower, xi_upper (Layout order)
+    rn = sc.fuzzy.n_rules * sc.n_state
+    return {
+        "beta0": _num(row[0]), "mu0": _num(row[1]), "n_hat0": _num(row[2]),
+        "m_hat0": _num(row[3]), "xi_lower0": _table(row[4 : 4 + rn], 5),
+        "xi_upper0": _table(row[4 + rn :], 5),
+    }  # fmt: skip
 
 
 def _offsets(sizes) -> tuple[str, str]:
@@ -258,6 +272,7 @@ def estimate_embedded(
 
 def _validated(scenario, dt_min, horizon, tol, example_steps, bench_repeats, max_ctx_bytes):
     """Every option checked (field-named ScenarioError), and the sizes (ResourceError)."""
+    check_supported(scenario)
     dt = positive(scenario.simulation.step if dt_min is None else dt_min, "dt_min")
     horizon = positive(horizon, "horizon")
     if not horizon > dt:

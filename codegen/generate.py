@@ -41,7 +41,7 @@ import casadi as ca
 import numpy as np
 
 from fodesign.atomic import check_output_dir, staged_directory, write_json
-from fodesign.errors import OutputPathError
+from fodesign.errors import OutputPathError, ScenarioError
 from fodesign.scenario.model import Scenario
 from fodesign.symbolic import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, follower_controller
 from fodesign.symbolic.controller import in_neighbors
@@ -176,12 +176,33 @@ class GeneratedController:
     reused: bool
 
 
+def check_supported(scenario: Scenario) -> None:
+    """Refuse the scenario knobs a per-follower C controller cannot implement.
+
+    ``fuzzy.basis``, zero rates gamma3..gamma8 and per-follower initial states are part of
+    :func:`~fodesign.symbolic.follower_controller` (or the step layer's defaults) and follow
+    automatically. ``controller.leader_info: ideal`` needs every leader weighted by the hull
+    weights of the whole graph, which one follower's law (its own neighbours only) has not.
+
+    Raises
+    ------
+    fodesign.errors.ScenarioError
+        ``controller.leader_info`` other than ``observer``.
+    """
+    info = scenario.controller.leader_info
+    if info != "observer":
+        raise ScenarioError("controller.leader_info", (
+            f"expected 'observer' for generated C controllers, got {info!r} (ideal leader "
+            "information is a simulation-only ablation of the symbolic controller)"))  # fmt: skip
+
+
 def codegen_function(scenario: Scenario, i: int) -> ca.Function:
     """``follower_controller(scenario, i)`` renamed ``<prefix>law``, dense outputs, CSE applied.
 
     Same inputs, outputs and names; the instructions are the original ones with identical
-    subexpressions merged (which changes no value).
+    subexpressions merged (which changes no value). :func:`check_supported` first.
     """
+    check_supported(scenario)
     f = follower_controller(scenario, i)
     name = symbol_prefix(scenario, i) + "law"
     ins = f.sx_in()

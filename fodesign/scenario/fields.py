@@ -105,11 +105,12 @@ def matrix(x: object, field: str, shape: tuple[int, ...]) -> np.ndarray:
 
 def per_follower(x: object, field: str, q: int, *, positive: bool = True) -> np.ndarray:
     """A scalar broadcast to all ``q`` followers, or one value per follower."""
-    vals = x if isinstance(x, Sequence) and not isinstance(x, str) else [x] * q
+    listed = isinstance(x, Sequence) and not isinstance(x, str)
+    vals = x if listed else [x] * q
     if len(vals) != q:
         raise ScenarioError(field, f"expected a number or {q} numbers, got {len(vals)}")
-    out = [
-        number(v, f"{field}[{k}]" if len(vals) > 1 else field, lo=0.0, lo_open=positive)
+    out = [  # a scalar is named as written, not as its first broadcast copy
+        number(v, f"{field}[{k}]" if listed and len(vals) > 1 else field, lo=0.0, lo_open=positive)
         for k, v in enumerate(vals)
     ]
     return frozen_array(out)

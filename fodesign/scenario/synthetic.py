@@ -124,6 +124,11 @@ def scaled_scenario(n_followers: int, *, seed: int = 0, base: str | Path = "pape
         val = controller.get(key)
         if isinstance(val, list):
             controller[key] = [val[i % len(val)] for i in range(n_followers)]
+    initial = controller.get("initial")
+    if isinstance(initial, dict):  # per-follower initial adaptive states cycle like the gains
+        for key, val in initial.items():
+            if isinstance(val, list) and val:
+                initial[key] = [val[i % len(val)] for i in range(n_followers)]
 
     out = dict(data)
     out["name"] = f"{data.get('name', 'base')}_x{n_followers}"

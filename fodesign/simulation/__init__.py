@@ -10,6 +10,8 @@ One job per module:
 - :mod:`~fodesign.simulation.casadi_call`: buffered and mapped CasADi calls;
 - :mod:`~fodesign.simulation.result`: :class:`Trajectory`, :class:`BlowUpRecord`, save and
   :func:`load_trajectory`;
+- :mod:`~fodesign.simulation.adaptive`: :func:`adaptive_final`, a run's final adaptive states
+  as ``controller.initial`` data;
 - :mod:`~fodesign.simulation.diagnosis`: which plant term drove a blow-up;
 - :mod:`~fodesign.simulation.resources`: memory and time estimated before a run;
 - :mod:`~fodesign.simulation.progress`: :func:`text_progress`.
@@ -26,7 +28,7 @@ _EXPORTS = {
     "CONTROLLERS": "controllers", "Callables": "controllers", "baseline_controller": "controllers",
     "casadi_controller": "casadi_call", "simulate": "driver", "text_progress": "progress",
     "Estimate": "resources", "estimate_run": "resources", "BlowUpRecord": "result",
-    "Trajectory": "result", "load_trajectory": "result",
+    "Trajectory": "result", "load_trajectory": "result", "adaptive_final": "adaptive",
 }  # fmt: skip
 
 __all__ = sorted(_EXPORTS)

@@ -72,15 +72,21 @@ def baseline_controller(factory: Callable[[Scenario], Any]) -> LoopBuilder:
 
 
 def _pid(scenario: Scenario):
+    """The PID of ``scenario.baselines.pid`` (default: section 5.2)."""
     from fodesign.baselines.pid import pid_baseline
 
-    return pid_baseline(scenario.n_state)
+    p = scenario.baselines.pid
+    return pid_baseline(scenario.n_state, kp=p.kp, ki=p.ki, kd=p.kd, filter_time=p.filter_time,
+                        integral_limit=p.integral_limit)  # fmt: skip
 
 
 def _type1(scenario: Scenario):
+    """The type-1 fuzzy controller of ``scenario.baselines.type1`` (default: section 5.2)."""
     from fodesign.baselines.type1 import type1_baseline
 
-    return type1_baseline(scenario.n_state)
+    p = scenario.baselines.type1
+    return type1_baseline(scenario.n_state, e_scale=p.input_scale, de_scale=p.rate_scale,
+                          u_max=p.output_scale, filter_time=p.filter_time)  # fmt: skip
 
 
 CONTROLLERS.register(
@@ -93,13 +99,13 @@ CONTROLLERS.register(
     "pid",
     baseline_controller(_pid),
     display="PID",
-    doc="classical PID of section 5.2 (K_p 0.8, K_i 0.5, K_d 0.2)",
+    doc="classical PID of section 5.2 (K_p 0.8, K_i 0.5, K_d 0.2; scenario baselines.pid)",
 )
 CONTROLLERS.register(
     "type1",
     baseline_controller(_type1),
     display="type-1 fuzzy",
-    doc="type-1 Mamdani fuzzy controller of section 5.2",
+    doc="type-1 Mamdani fuzzy controller of section 5.2 (scenario baselines.type1)",
 )
 
 
@@ -168,6 +174,12 @@ def resolve_controller(controller: object, scenario: Scenario) -> tuple[str, Any
                 "controller", f"expected {q} per-follower callables, got {len(controller)}"
             )
         ctrls = controller if isinstance(controller, Callables) else Callables(controller)
+        if scenario.controller.leader_info != "observer":
+            # per-follower callables (compiled C) read their own observer and neighbours
+            raise ScenarioError("controller.leader_info", (
+                f"expected 'observer' for per-follower controllers ({ctrls.name!r}), got "
+                f"{scenario.controller.leader_info!r}: ideal leader information runs with the "
+                "registered 'symbolic' controller only"))  # fmt: skip
         return ctrls.name, ctrls
     raise ScenarioError(
         "controller",

@@ -246,7 +246,9 @@ def _trajectory(scenario, loop, sol, name, options, wall) -> Trajectory:
         U = loop.controls(t_s, Y_s)
     lay = layout_of(scenario)
     obs_err = None
-    if "baseline" not in loop.options:  # the Laplacian of the mode active at each saved time
+    # the Laplacian of the mode active at each saved time; no observer in the loop for a
+    # baseline or with ideal leader information (Ytil := 0 there)
+    if "baseline" not in loop.options and scenario.controller.leader_info == "observer":
         obs_err = observer_error_norm(
             scenario, t_s, Y_s, step=options["step"], t_end=options["t_end"]
         )

@@ -30,11 +30,12 @@ from fodesign.symbolic.fuzzy import (
     footprint_violations,
     membership_function,
     output_function,
+    principal_sets,
     rule_table,
 )
 from fodesign.symbolic.latex import latex_equations
 from fodesign.symbolic.layout import ADAPTIVE_VARIABLES, Layout, Location, layout_of
-from fodesign.symbolic.network import NetworkModel, build_network
+from fodesign.symbolic.network import NetworkModel, build_network, initial_adaptive
 from fodesign.symbolic.summary import format_summary, model_summary
 
 __all__ = [
@@ -42,6 +43,6 @@ __all__ = [
     "Layout", "Location", "Neighbors", "NetworkModel", "basis_conditioning", "basis_function",
     "build_network", "controller_law", "distributed_integrand", "fault_map",
     "follower_controller", "follower_plant", "footprint_violations", "format_summary",
-    "in_neighbors", "latex_equations", "layout_of", "leader_dynamics", "membership_function",
-    "model_summary", "output_function", "rule_table",
+    "in_neighbors", "initial_adaptive", "latex_equations", "layout_of", "leader_dynamics",
+    "membership_function", "model_summary", "output_function", "principal_sets", "rule_table",
 ]  # fmt: skip

@@ -12,7 +12,10 @@ For follower ``i`` with tracking error ``e = s_i - Upsilon_i`` and observer erro
 
 ``sgn`` is ``tanh(k x)`` (section 5.2) or the boundary-layer saturation ``clip(k x, -1, 1)``.
 Not in the paper: the sigma-modification ``leakage`` (default 0) subtracts ``leakage * p`` from
-the laws of ``p = beta, mu, N, M``.
+the laws of ``p = beta, mu, N, M``. A rate gamma3..gamma8 of 0 freezes its law entirely (the
+leakage of a frozen law is off too), so the parameter keeps its initial value exactly.
+``fuzzy.basis: type1`` replaces both bases by the principal sets' one
+(:func:`~fodesign.symbolic.fuzzy.fuzzy_basis`).
 
 **Flat parameter layout.** ``xi_lower`` and ``xi_upper`` are passed as flat vectors of length
 ``n_rules * n_state`` holding the ``(n_rules, n_state)`` matrix row-major:
@@ -134,6 +137,11 @@ def controller_law(scenario: Scenario) -> ca.Function:
     u = -beta * e - ca.mtimes(xl_t, lower) - ca.mtimes(xu_t, upper) - sg_e * n_hat + d_obs
 
     leak = float(c.leakage)
+
+    def leakage(rate, p):
+        # a frozen law (rate 0) has no leakage either; leak == 0 keeps the paper's expression
+        return leak * p if leak == 0 else leak * p * (rate != 0)
+
     proj = {"bound": c.projection_bound, "tolerance": c.projection_tolerance}
     # row-major flat of L e^T (nr, n) = column-major flat of e L^T (n, nr)
     upd_l = gamma[4] * ca.vec(ca.mtimes(e, lower.T))
@@ -141,10 +149,10 @@ def controller_law(scenario: Scenario) -> ca.Function:
     outs = [
         u,
         d_obs,
-        gamma[6] * ca.dot(e, e) - leak * beta,
-        gamma[7] * ca.dot(obs_err, obs_err) - leak * mu,
-        gamma[2] * ca.dot(sg_e, e) - leak * n_hat,
-        gamma[3] * ca.dot(sg_y, obs_err) - leak * m_hat,
+        gamma[6] * ca.dot(e, e) - leakage(gamma[6], beta),
+        gamma[7] * ca.dot(obs_err, obs_err) - leakage(gamma[7], mu),
+        gamma[2] * ca.dot(sg_e, e) - leakage(gamma[2], n_hat),
+        gamma[3] * ca.dot(sg_y, obs_err) - leakage(gamma[3], m_hat),
         projection_expression(xi_l, upd_l, **proj),
         projection_expression(xi_u, upd_u, **proj),
     ]

@@ -13,6 +13,11 @@ sets, are computed as a softmax of the log firing strengths with the largest one
 so they are finite and sum to 1 for any finite ``s`` (the plain quotient is 0/0 far from
 every centre). The type-reduced output (1)/(3) is
 ``z = q * Theta_l^T L(s) + (1 - q) * Theta_r^T R(s)``.
+
+**Type-1 ablation** (``fuzzy.basis: type1``, issue 13): both bases are replaced by the one
+normalised basis ``Phi`` of the *principal* sets (:func:`principal_sets`), so law (9) reads
+``-Xi_l^T Phi(s) - Xi_r^T Phi(s)`` and the laws (15) ``g5 Phi e^T``, ``g6 Phi e^T``: the same
+rules, adaptive law and parameters, only the basis differs.
 """
 
 from __future__ import annotations
@@ -78,13 +83,33 @@ def _normalised(log_mu: list[list], table: np.ndarray):
     return w / ca.sum1(w)
 
 
+def principal_sets(fuzzy: FuzzySpec) -> tuple[np.ndarray, np.ndarray]:
+    """Centres and spreads ``(n_state, n_sets)`` of the principal type-1 sets of (10).
+
+    The principal set of an IT2 Gaussian set is taken as the Gaussian with the mean centre
+    ``(c_lower + c_upper) / 2`` and the mean spread ``(sigma_lower + sigma_upper) / 2``. Why
+    this one: with a common centre (every set of section 5.1 / Table 2) it lies between the
+    lower and upper functions of (10) everywhere, so it is a type-1 set embedded in the
+    footprint of uncertainty -- the set the IT2 set blurs symmetrically -- whereas the upper
+    (or lower) function is the footprint's boundary, the widest (narrowest) reading. With
+    ``lower == upper`` sets it is that set exactly (``(x + x) / 2 == x`` in floating point), so
+    the type-1 basis then equals both bases ``L = R`` of (2) bit for bit.
+    """
+    centers = 0.5 * (np.asarray(fuzzy.lower_centers) + np.asarray(fuzzy.upper_centers))
+    spreads = 0.5 * (np.asarray(fuzzy.lower_spreads) + np.asarray(fuzzy.upper_spreads))
+    return centers, spreads
+
+
 def fuzzy_basis(fuzzy: FuzzySpec, s):
-    """Lower and upper normalised bases ``(L(s), R(s))`` of (2) as CasADi column vectors.
+    """The two normalised bases ``(L(s), R(s))`` that enter (1)-(3), (9) and (15).
+
+    ``fuzzy.basis == "it2"``: the lower and upper bases of (2) (docs gap 3). ``"type1"``: the
+    basis of the principal sets (:func:`principal_sets`) in both places, ``L = R = Phi``.
 
     Parameters
     ----------
     fuzzy : FuzzySpec
-        Sets and rule base.
+        Sets, rule base and basis.
     s : casadi.SX or casadi.MX
         Column of ``n_state`` components.
 
@@ -94,6 +119,12 @@ def fuzzy_basis(fuzzy: FuzzySpec, s):
         ``(L, R)``, each of length ``n_rules`` (rows of :func:`rule_table`).
     """
     table = rule_table(fuzzy)
+    basis = fuzzy.basis
+    if basis == "type1":
+        phi = _normalised(_log_memberships(s, *principal_sets(fuzzy)), table)
+        return phi, phi
+    if basis != "it2":
+        raise ValueError(f"fuzzy.basis: expected 'it2' or 'type1', got {basis!r}")
     lower = _normalised(_log_memberships(s, fuzzy.lower_centers, fuzzy.lower_spreads), table)
     upper = _normalised(_log_memberships(s, fuzzy.upper_centers, fuzzy.upper_spreads), table)
     return lower, upper

@@ -35,6 +35,15 @@ Open loop (an external, e.g. compiled C, controller with the signature of
     dy = model.assemble(model.rhs_plant(t, y, y_delayed, z, u), outs)
 
 which equals ``model.rhs(t, y, y_delayed, z)`` when ``ctrl[i]`` is the symbolic controller.
+
+**Ideal leader information** (``controller.leader_info: ideal``, an ablation of issue 13): the
+law (9) of follower ``i`` gets the true containment reference ``r_i = sum_k xi_ik v_k``
+(``xi`` = :func:`fodesign.graph.hull_weights`, Lemma 6) in place of ``Upsilon_i``, and the
+observer error is ``Ytil := 0``, so the terms ``sgn(Ytil) M`` and ``mu Ytil`` vanish; the
+observer states, and with ``leakage`` 0 also ``mu`` and ``M`` (their laws are driven by
+``Ytil``), stay at their initial values.
+The open model and :meth:`NetworkModel.controller_args` keep the observer interface:
+per-follower external controllers cannot run this mode (the simulator refuses them).
 Calling CasADi Functions with numpy arrays costs ~25 us per argument for conversion; a
 simulator in a loop should pass ``casadi.DM`` or use ``Function.buffer()``.
 """
@@ -48,7 +57,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from fodesign.graph import laplacian_blocks
+from fodesign.graph import hull_weights, laplacian_blocks
 from fodesign.scenario.expr import t as t_symbol
 from fodesign.scenario.expr import to_casadi
 from fodesign.scenario.model import Follower, Scenario
@@ -252,20 +261,56 @@ def _orders_and_initial(scenario: Scenario, lay: Layout) -> tuple[np.ndarray, np
         alpha[lay.adaptive(i)] = f.order
     for k, ld in enumerate(scenario.leaders):
         alpha[lay.leader(k)] = ld.order
-    c = scenario.controller
-    adaptive0 = np.concatenate(
-        [
-            [c.initial_beta, c.initial_mu, c.initial_n_hat, c.initial_m_hat],
-            np.full(2 * lay.n_rules * lay.n_state, c.initial_xi),
-        ]
-    )
     y0 = np.concatenate(
         [*(f.initial for f in scenario.followers), *(ld.initial for ld in scenario.leaders),
-         *(f.observer_initial for f in scenario.followers), np.tile(adaptive0, lay.n_followers)]
+         *(f.observer_initial for f in scenario.followers),
+         initial_adaptive(scenario).ravel()]
     )  # fmt: skip
     for a in (alpha, y0):
         a.flags.writeable = False
     return alpha, y0
+
+
+def initial_adaptive(scenario: Scenario) -> np.ndarray:
+    """Initial adaptive states, shape ``(Q, 4 + 2 r n)``: row ``i`` is follower ``i``'s block
+    ``beta, mu, n_hat, m_hat, xi_lower, xi_upper`` (row-major matrices) of the Layout, from
+    ``controller.initial`` (a number is every follower's; ``xi`` fills a matrix not given).
+
+    Raises
+    ------
+    ValueError
+        A per-follower array of a hand-built ControllerSpec has the wrong shape.
+    """
+    lay = layout_of(scenario)
+    c = scenario.controller
+    q, shape = lay.n_followers, (lay.n_followers, lay.n_rules, lay.n_state)
+
+    def fill(name: str, value, want: tuple[int, ...]) -> np.ndarray:
+        if value is None and name.startswith("initial_xi_"):
+            value = c.initial_xi
+        a = np.asarray(value, dtype=float)
+        if a.shape not in ((), want):
+            raise ValueError(f"controller.{name}: expected a number or shape {want}, got "
+                             f"shape {a.shape}")  # fmt: skip
+        return np.broadcast_to(a, want)
+
+    scalars = [fill(f"initial_{v}", getattr(c, f"initial_{v}"), (q,))
+               for v in ("beta", "mu", "n_hat", "m_hat")]  # fmt: skip
+    mats = [fill(f"initial_{v}", getattr(c, f"initial_{v}"), shape).reshape(q, -1)
+            for v in ("xi_lower", "xi_upper")]  # fmt: skip
+    return np.concatenate([np.stack(scalars, 1), *mats], axis=1)
+
+
+def _leader_information(scenario: Scenario, O, V, Ytil):
+    """What law (9) gets as ``(Upsilon, Ytil)``: the observers and (7), or, for
+    ``leader_info: ideal``, the hull reference ``V xi^T`` (columns ``r_i``) and zeros."""
+    if scenario.controller.leader_info == "observer":
+        return O, Ytil
+    if scenario.controller.leader_info != "ideal":
+        raise ValueError(f"controller.leader_info: expected 'observer' or 'ideal', got "
+                         f"{scenario.controller.leader_info!r}")  # fmt: skip
+    xi = hull_weights(scenario)  # Q x R, rows >= 0 summing to 1 (Lemma 6)
+    return ca.mtimes(V, _sparse_dm(xi).T), ca.MX(*Ytil.shape)
 
 
 def build_network(scenario: Scenario, *, faults: bool = True, expand: bool = False) -> NetworkModel:
@@ -307,8 +352,9 @@ def build_network(scenario: Scenario, *, faults: bool = True, expand: bool = Fal
     rn = nr * n
     law = controller_law(scenario).map(q) if q > 1 else controller_law(scenario)
     gamma = ca.DM(np.asarray(scenario.controller.gamma, dtype=float).T)
+    ups, ytil = _leader_information(scenario, O, V, Ytil)
     U, dO, dB, dMu, dN, dM, dXl, dXu = law(
-        S, O, P[0, :], P[1, :], P[2, :], P[3, :], P[4 : 4 + rn, :], P[4 + rn :, :], Ytil, gamma
+        S, ups, P[0, :], P[1, :], P[2, :], P[3, :], P[4 : 4 + rn, :], P[4 + rn :, :], ytil, gamma
     )
 
     # plants, grouped by identical models so a group shares one mapped SX Function
