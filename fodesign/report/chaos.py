@@ -31,6 +31,8 @@ from fodesign.scenario.model import Scenario
 #: Chaos is claimed when the largest finite-time exponent exceeds this (1/s): below it, the
 #: fit cannot tell slow growth from the power-law decay of a fractional system.
 CHAOS_THRESHOLD = 0.01
+#: ... and the largest pair separation must have grown by at least this factor.
+MIN_GROWTH = 10.0
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,12 @@ class DivergenceResult:
 
     @property
     def chaotic(self) -> bool:
-        return self.largest_exponent > CHAOS_THRESHOLD
+        # a positive exponent alone is not divergence: a neutral oscillator's pair separation
+        # grows by ~1/alpha and stops (moving's leaders: +0.011/s over 5 s, ratio 1.07)
+        return (
+            self.largest_exponent > CHAOS_THRESHOLD
+            and max(s.ratio for s in self.starts) >= MIN_GROWTH
+        )
 
 
 def _leader_function(scenario: Scenario, k: int) -> ca.Function:
