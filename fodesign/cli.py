@@ -233,43 +233,9 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    import shlex
-    import time
+    from fodesign.cli_report import cmd_report
 
-    from fodesign.atomic import check_output_dir
-    from fodesign.report.build import build_report, resolve_scenarios, write_report
-
-    # validate every option before anything runs or is written
-    _require_positive(("--t-end", args.t_end))
-    out = check_output_dir(args.out, "--out")
-    resolve_scenarios(args.scenario)  # unknown name / invalid file: exit 2 before any work
-    t0 = time.perf_counter()
-    parts = [args.scenario, "--out", str(out)]
-    parts += (["--t-end", f"{args.t_end:g}"] if args.t_end is not None else []) + (
-        ["--quick"] if args.quick else []
-    )
-    command = "fodesign report " + " ".join(shlex.quote(a) for a in parts)
-    report = build_report(args.scenario, t_end=args.t_end, quick=args.quick, command=command,
-                          progress=not args.quiet)  # fmt: skip
-    write_report(report, out)
-    counts: dict[str, int] = {}
-    for c in report.claims:
-        counts[c.verdict] = counts.get(c.verdict, 0) + 1
-    comps = ", ".join(c.name for c in report.companions)
-    print(f"report on {report.subject.name}" + (f" (+ {comps})" if comps else "")
-          + f": {len(report.claims)} claims ("
-          + ", ".join(f"{n} {v}" for v, n in counts.items()) + f"); wrote {out / 'report.html'}, "
-          f"report.md, metrics.json and {len(report.figures)} figures in "
-          f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
-    broken = [(n, c) for n, c in report.checks.items() if c.part.unreachable]
-    for name, chk in broken:  # the report is written, but Theorem 1 cannot apply
-        missing = ", ".join(x.item for x in chk.verdict.not_computable)
-        print(
-            f"fodesign: {name}: Assumption 1 fails: followers {', '.join(chk.part.unreachable)}"
-            f" are not reached from any leader; not computable: {missing}",
-            file=sys.stderr,
-        )
-    return EXIT_CONDITIONS_FAIL if broken else EXIT_OK
+    return cmd_report(args)
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -286,6 +252,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from fodesign.cli_tune import cmd_tune
+
+    return cmd_tune(args)
+
+
 COMMANDS = {
     "scenario": _cmd_scenario,
     "check": _cmd_check,
@@ -295,6 +267,7 @@ COMMANDS = {
     "simulate": _cmd_simulate,
     "report": _cmd_report,
     "sweep": _cmd_sweep,
+    "tune": _cmd_tune,
 }
 
 
@@ -485,31 +458,6 @@ def _add_simulate(sub) -> None:
                         "larger estimate is refused before the run")  # fmt: skip
 
 
-def _add_report(sub) -> None:
-    """The ``fodesign report`` subcommand."""
-    rp = sub.add_parser(
-        "report",
-        help="verification report: html, md, metrics.json, figures",
-        description="The verification report: certificates, simulations of the "
-        "proposed controller and the baselines, and every numerical claim of the "
-        "paper next to our measurement with a verdict.",
-    )
-    rp.add_argument("scenario", nargs="?", default="paper", help="built-in name or YAML path")
-    rp.add_argument("--out", metavar="DIR", required=True, help="output directory")
-    rp.add_argument(
-        "--t-end",
-        type=float,
-        metavar="T",
-        help="horizon of the simulations [s] (scenario's default; 1 with --quick)",
-    )
-    rp.add_argument(
-        "--quick",
-        action="store_true",
-        help="short horizons, few agents in the scaling sweep (for tests)",
-    )
-    rp.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
-
-
 def _add_sweep(sub) -> None:
     """The ``fodesign sweep`` subcommand."""
     w = sub.add_parser("sweep", help="robustness campaign on Dask: results.parquet, summary",
@@ -561,8 +509,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model(sub)
     _add_codegen(sub)
     _add_simulate(sub)
-    _add_report(sub)
+    from fodesign.cli_report import add_report
+
+    add_report(sub)
     _add_sweep(sub)
+    from fodesign.cli_tune import add_tune
+
+    add_tune(sub)
     return p
 
 

@@ -26,14 +26,16 @@ from fodesign.report.claims import Claim
 from fodesign.report.document import Figure
 from fodesign.report.jsonify import chaos_json, clean
 from fodesign.report.tables import ComparisonRow, MetricDefinition
-from fodesign.report.timing import RuntimeScaling, UpdateTiming
+from fodesign.report.timing import QUICK_HORIZON, QUICK_SIZES, SIZES, RuntimeScaling, UpdateTiming
 from fodesign.scenario.model import Scenario
 
 SCHEMA_ID = "fodesign.metrics/1"
 #: Horizon of the simulations in --quick mode (s), and the other quick settings.
-QUICK = {"t_end": 1.0, "sizes": (2, 4, 8), "sweep_t_end": 0.2, "sweep_repeats": 1,
+#: The runtime sweep: ``sweep_t_end`` None is :func:`fodesign.report.timing.scaling_horizon`'s
+#: default (what fits ``SCALING_BUDGET`` s), unless ``--scaling-horizon`` is given.
+QUICK = {"t_end": 1.0, "sizes": QUICK_SIZES, "sweep_t_end": QUICK_HORIZON, "sweep_repeats": 1,
          "chaos_t_end": 5.0, "chaos_step": 2e-3, "calls": 500}  # fmt: skip
-FULL = {"sizes": (5, 10, 20, 40, 80, 160), "sweep_t_end": 1.0, "sweep_repeats": 2,
+FULL = {"sizes": SIZES, "sweep_t_end": None, "sweep_repeats": 2,
         "chaos_t_end": 50.0, "integer_t_end": 30.0, "chaos_step": 1e-3, "calls": 5000}  # fmt: skip
 #: Why a companion scenario is measured beside the subject (metrics.json, the report's text).
 COMPANION_REASON = ("declared by the subject's report.companions: every simulation and "
@@ -66,6 +68,7 @@ class Report:
     figures: tuple[FigureItem, ...]
     quick: bool
     reproducibility: dict = field(default_factory=dict)  # command, versions, machine, times
+    fair_comparison: dict | None = None  # issue 13's held-out comparison (sections/fair.py)
 
     @property
     def scenarios(self) -> tuple[Scenario, ...]:
@@ -87,9 +90,9 @@ def resolve_scenarios(name: str) -> tuple[Scenario, tuple[Scenario, ...]]:
     return subject, tuple(companions.values())
 
 
-def validate_options(*, t_end: float | None) -> None:
+def validate_options(*, t_end: float | None, scaling_horizon: float | None = None) -> None:
     """Reject bad options before anything runs (ScenarioError names the option)."""
-    positive_options(("--t-end", t_end))
+    positive_options(("--t-end", t_end), ("--scaling-horizon", scaling_horizon))
 
 
 class _Stage:
@@ -183,14 +186,42 @@ def _leaders(subject, scenarios, cfg, stage) -> dict:
     return chaos
 
 
-def _timing(subject, base: str, cfg, *, quick: bool, stage) -> tuple[UpdateTiming, RuntimeScaling]:
+def sweep_plan(scenario: str, *, quick: bool, scaling_horizon: float | None
+               ) -> tuple[float, str]:  # fmt: skip
+    """Horizon [s] of the report's runtime sweep and how it was chosen, for the command line to
+    refuse (:class:`~fodesign.errors.ScenarioError` on ``--scaling-horizon``, exit 2) a horizon
+    whose largest network would not fit the memory before any other work."""
+    validate_options(t_end=None, scaling_horizon=scaling_horizon)
+    _, companions = resolve_scenarios(scenario)
+    return _sweep_horizon(_sweep_base(scenario, companions), QUICK if quick else FULL,
+                          scaling_horizon)  # fmt: skip
+
+
+def _sweep_horizon(base: str, cfg, scaling_horizon: float | None) -> tuple[float, str]:
+    """The runtime sweep's horizon and how it was chosen; refuses (exit 2, naming
+    ``--scaling-horizon``) one whose largest network would not fit the memory."""
+    from fodesign.report.timing import check_scaling_horizon
+    from fodesign.report.timing import scaling_horizon as default
+
+    if scaling_horizon is not None:
+        horizon, rule = float(scaling_horizon), f"--scaling-horizon {scaling_horizon:g}"
+    elif cfg["sweep_t_end"] is not None:
+        horizon, rule = float(cfg["sweep_t_end"]), "--quick: a fixed short horizon"
+    else:
+        horizon, rule = default(base, cfg["sizes"])
+    check_scaling_horizon(base, cfg["sizes"], horizon)
+    return horizon, rule
+
+
+def _timing(subject, base: str, cfg, sweep: tuple[float, str], *, quick: bool, stage
+            ) -> tuple[UpdateTiming, RuntimeScaling]:  # fmt: skip
     """Time per controller update (section 6) and runtime against agents (Fig. 12)."""
     from fodesign.report.timing import per_update_time, runtime_scaling
 
     stage(f"time per controller update ({subject.name})")
     per_update = per_update_time(subject, calls=cfg["calls"], repeats=3 if quick else 5)
-    scaling = runtime_scaling(base, cfg["sizes"], t_end=cfg["sweep_t_end"],
-                              repeats=cfg["sweep_repeats"], progress=stage)  # fmt: skip
+    scaling = runtime_scaling(base, cfg["sizes"], t_end=sweep[0], repeats=cfg["sweep_repeats"],
+                              horizon_rule=sweep[1], progress=stage)  # fmt: skip
     return per_update, scaling
 
 
@@ -236,8 +267,10 @@ def build_report(
     *,
     t_end: float | None = None,
     quick: bool = False,
+    scaling_horizon: float | None = None,
     command: str | None = None,
     progress: bool = True,
+    fair_comparison: dict | None = None,
 ) -> Report:
     """Run every part of the report and return it (nothing is written).
 
@@ -249,22 +282,32 @@ def build_report(
         Horizon of the closed-loop simulations (default: the scenario's; 1 s with ``quick``).
     quick : bool
         Short horizons and few agents (for tests): see :data:`QUICK`.
+    scaling_horizon : float, optional
+        Horizon [s] of the runtime sweep (Q = 5 ... 1000 followers, ``history="soe"``);
+        default: the longest that fits ~2 minutes on this machine
+        (:func:`fodesign.report.timing.scaling_horizon`), 0.2 s with ``quick``.
     command : str, optional
         The command line recorded in the reproducibility block.
     progress : bool
         Stage messages and progress bars on stderr.
+    fair_comparison : dict, optional
+        The ``fair_comparison`` dict of :mod:`fodesign.compare.fair` (issue 13): rendered in the
+        "Fair comparison" section with its figures, written to ``metrics.json``, and the Table 3
+        claims of the scenarios it covers are judged from it.
     """
     from fodesign.report.claims import ClaimInputs, evaluate_claims
     from fodesign.report.report_figures import report_figures
     from fodesign.report.tables import comparison_rows, metric_definitions
 
-    validate_options(t_end=t_end)
+    validate_options(t_end=t_end, scaling_horizon=scaling_horizon)
     stage = _Stage(enabled=progress)
     started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     subject, companions = resolve_scenarios(scenario)
     scenarios = (subject, *companions)
     cfg = dict(QUICK if quick else FULL)
     horizon = t_end if t_end is not None else (QUICK["t_end"] if quick else None)
+    base = _sweep_base(scenario, companions)
+    sweep = _sweep_horizon(base, cfg, scaling_horizon)  # refused before any work
 
     checks, summaries, facts, equations = _certificates(scenarios, stage)
     results = _simulations(scenarios, horizon, checks, progress=progress, stage=stage)
@@ -273,22 +316,26 @@ def build_report(
     records = {k: r.record for k, r in runs.items()}
     bias = {r.spec.scenario.name: r.record for r in results if r.spec.bias}
     chaos = _leaders(subject, scenarios, cfg, stage)
-    base = _sweep_base(scenario, companions)
-    per_update, scaling = _timing(subject, base, cfg, quick=quick, stage=stage)
+    per_update, scaling = _timing(subject, base, cfg, sweep, quick=quick, stage=stage)
     step_time = _step_time(scenarios, runs)
     claims = tuple(evaluate_claims(ClaimInputs(
         subject=subject, companions=companions, checks=checks, runs=records, chaos=chaos,
         per_update=per_update, scaling=scaling, step_time=step_time, bias_runs=bias,
+        fair_comparison=fair_comparison,
     )))  # fmt: skip
     comparison = {sc.name: comparison_rows(records, sc.name) for sc in scenarios}
     stage("figures")
     figures = tuple(report_figures(scenarios, results, comparison, chaos, scaling))
+    if fair_comparison is not None:
+        from fodesign.report.fair_figures import fair_figures
+
+        figures += tuple(fair_figures(fair_comparison))
     report = Report(
         metrics={}, subject=subject, companions=companions, checks=checks, claims=claims,
         runs=tuple(results), summaries=summaries, facts=facts, equations=equations,
         changes=_changes(scenarios), comparison=comparison, definitions=metric_definitions(),
         chaos=chaos, per_update=per_update, scaling=scaling, step_time=step_time,
-        figures=figures, quick=quick,
+        figures=figures, quick=quick, fair_comparison=fair_comparison,
     )  # fmt: skip
     wall = stage.elapsed
     repro = {"command": command or f"fodesign report {scenario}", "started": started,
@@ -312,7 +359,8 @@ def _with_metrics(report: Report, *, repro: dict, horizon: float | None) -> Repo
                      "description": subject.description},
         "companions": [{"name": c.name, "hash": c.hash, "reason": COMPANION_REASON}
                        for c in report.companions],
-        "options": {"quick": report.quick, "t_end": horizon, "band": BAND,
+        "options": {"quick": report.quick, "t_end": horizon,
+                    "scaling_horizon": report.scaling.t_end, "band": BAND,
                     "bands": list(BANDS), "full_grid": True},
         "framing": framing(report),
         "claims": [c.as_dict() for c in report.claims],
@@ -334,6 +382,8 @@ def _with_metrics(report: Report, *, repro: dict, horizon: float | None) -> Repo
             "started": repro["started"], "wall_time": repro["wall_time"],
         },
     }  # fmt: skip
+    if report.fair_comparison is not None:
+        metrics["fair_comparison"] = report.fair_comparison
     metrics = clean(metrics)
     return replace(report, metrics=metrics, reproducibility=metrics["reproducibility"])
 
@@ -385,6 +435,10 @@ def write_report(report: Report, out_dir: str | Path) -> list[Path]:
                 write_bytes(tmp / "figures" / f"{f.stem}.{ext}", data)
                 names.append(Path("figures") / f"{f.stem}.{ext}")
         write_json(tmp / "metrics.json", report.metrics)
+        if report.fair_comparison is not None:  # the tune files the section cites
+            from fodesign.compare.fair import write_tune_files
+
+            names += [p.relative_to(tmp) for p in write_tune_files(report.fair_comparison, tmp)]
         write_bytes(tmp / "report.md", render_markdown(doc).encode("utf-8"))
         write_bytes(tmp / "report.html", render_html(doc).encode("utf-8"))
         names += [Path("metrics.json"), Path("report.md"), Path("report.html")]

@@ -21,7 +21,10 @@ Verdicts
 Performance numbers (RMSE, settling, overshoot, rejection and convergence times) are read as
 levels attained: ``holds`` iff our value <= the paper's x (1 + :data:`TOLERANCE`).
 Each claim is a :class:`ClaimSpec` (what the paper says, and the evaluator that measures it);
-:func:`evaluate_claims` turns the specs into :class:`Claim` results.
+:func:`evaluate_claims` turns the specs into :class:`Claim` results. Where the report has a fair
+comparison (``ClaimInputs.fair_comparison``, issue 13), ``outperforms_baselines`` and the
+``pid_*``/``type1_*`` rows of Table 3 on the scenarios it covers are judged from its held-out
+tests and medians (:mod:`fodesign.report.evaluators_fair`).
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from dataclasses import dataclass, field
 
 from fodesign.check import CheckResult
 from fodesign.report import evaluators as ev
+from fodesign.report import evaluators_fair as ef
 from fodesign.report import evaluators_runs as er
 from fodesign.report import evaluators_theory as et
 from fodesign.report import paper
@@ -66,6 +70,7 @@ class ClaimInputs:
     scaling: RuntimeScaling | None
     step_time: dict = field(default_factory=dict)  # scenario name -> solver s per step
     bias_runs: dict = field(default_factory=dict)  # scenario name -> run record, u_s = cos 2.5t
+    fair_comparison: dict | None = None  # metrics.json "fair_comparison" (issue 13), if run
 
 
 @dataclass(frozen=True)
@@ -195,7 +200,8 @@ def _certificate_specs() -> list[ClaimSpec]:
                   "refuted if tau < 0 somewhere", ev.window_positive),
         ClaimSpec("leaders_chaotic", "5.1, eq. (40)",
                   "the fractional Lorenz leaders at order 0.85 are chaotic", "chaotic", "1/s",
-                  "holds if largest exponent > 0.01, refuted if < 0", ev.chaos_claim),
+                  "holds if largest exponent > 0.01 and a separation grows >= 10x, refuted if "
+                  "< 0", ev.chaos_claim),
         ClaimSpec("table2_ranges", "5.1, Table 2",
                   "ranges [a − 3σ, a + 3σ] of the sets, within [−65, 65]", "Table 2", "",
                   "exact arithmetic, sets as in section 5.1", ev.table2_claim),
@@ -272,10 +278,11 @@ def _performance_specs() -> list[ClaimSpec]:
         label = paper.ROW_LABELS[ctrl]
         for metric, what, unit, short in _BASELINE_METRICS:
             value = paper.TABLE3[ctrl][metric]
+            single = ev.perf(ctrl, True, metric, value, ev.HOW[metric])
             out.append(ClaimSpec(f"{ctrl}_{short}", "5.2, Table 3",
                                  f"{label} {what} {value:g}{unit and ' ' + unit}", value, unit,
-                                 "at most x1.1",
-                                 ev.perf(ctrl, True, metric, value, ev.HOW[metric])))  # fmt: skip
+                                 ef.BASELINE_RULE,
+                                 ef.fair_baseline(ctrl, metric, value, single)))  # fmt: skip
     return out
 
 
@@ -286,7 +293,7 @@ def claim_specs() -> list[ClaimSpec]:
         *_performance_specs(),
         ClaimSpec("outperforms_baselines", "5.2, Table 3",
                   "the proposed method beats PID and type-1 on every metric", "better on 4/4", "",
-                  "proposed <= baseline on all four (a blow-up counts as worse)", ev.outperforms),
+                  ef.RULE, ef.outperforms),
         ClaimSpec("per_update_time", "6", "computation time per update < 1 ms (MATLAB)",
                   paper.PER_UPDATE, "s", "< 1 ms", ev.per_update, per_scenario=False),
         ClaimSpec("runtime_linear", "5.2, Fig. 12",

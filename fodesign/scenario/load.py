@@ -27,6 +27,7 @@ from fodesign.fde import HISTORIES, METHODS, WINDOW_POLICIES  # the solver's nam
 from fodesign.fde.soe import TOL_MAX as SOE_TOL_MAX  # the soe_tol range of fde.solve
 from fodesign.fde.soe import TOL_MIN as SOE_TOL_MIN
 from fodesign.scenario import fields
+from fodesign.scenario.baselines import parse_baselines
 from fodesign.scenario.expr import (
     parse_expression,
     parse_vector,
@@ -61,10 +62,14 @@ __all__ = [
 BUILTIN_PACKAGE = "fodesign.scenario.builtin"
 SIGNS = ("tanh", "sat")
 RULE_BASES = ("paired", "grid")
+#: ``fuzzy.basis``: the IT2 bases (2) of the paper, or the type-1 basis of the principal sets.
+BASES = ("it2", "type1")
+#: ``controller.leader_info``: the distributed observer (6)-(7), or the true hull reference.
+LEADER_INFO = ("observer", "ideal")
 
 TOP_KEYS = {
     "name", "description", "n_state", "order", "parameters", "leaders", "followers",
-    "topology", "fuzzy", "controller", "bounds", "simulation", "report",
+    "topology", "fuzzy", "controller", "bounds", "simulation", "report", "baselines",
 }  # fmt: skip
 
 
@@ -281,8 +286,9 @@ def _fuzzy_set(s: object, fj: str) -> tuple[float, float, float, float]:
 
 
 def _fuzzy(raw: object, n: int) -> FuzzySpec:
-    d = keys(raw, "fuzzy", {"rule_base", "q", "sets"}, {"sets"})
+    d = keys(raw, "fuzzy", {"rule_base", "q", "sets", "basis"}, {"sets"})
     rule_base = options.choice(d.get("rule_base", "paired"), "fuzzy.rule_base", RULE_BASES)
+    basis = options.choice(d.get("basis", "it2"), "fuzzy.basis", BASES)
     q = number(d.get("q", 0.5), "fuzzy.q", lo=0.0, hi=1.0)
     sets = d["sets"]
     if not isinstance(sets, Sequence) or isinstance(sets, str) or len(sets) != n:
@@ -307,25 +313,75 @@ def _fuzzy(raw: object, n: int) -> FuzzySpec:
         lower_spreads=frozen_array(arr[..., 1]),
         upper_centers=frozen_array(arr[..., 2]),
         upper_spreads=frozen_array(arr[..., 3]),
+        basis=basis,
     )
 
 
 CONTROLLER_KEYS = {
     *(f"gamma{k}" for k in range(1, 9)), *(f"kappa{k}" for k in range(1, 6)), "eps1", "eps2",
     "sign", "sign_k", "projection_bound", "projection_tolerance", "leakage", "initial",
+    "leader_info",
 }  # fmt: skip
-INITIAL_KEYS = {"beta", "mu", "n_hat", "m_hat", "xi"}
+#: ``controller.initial``: scalars per follower, and the (n_rules x n_state) matrices of (15).
+INITIAL_SCALARS = ("beta", "mu", "n_hat", "m_hat")
+INITIAL_KEYS = {*INITIAL_SCALARS, "xi", "xi_lower", "xi_upper"}
 
 
-def _controller(raw: object, q: int) -> ControllerSpec:
+def _initial_values(x: object, field: str, q: int) -> float | np.ndarray:
+    """A number (kept a scalar: it is every follower's), or a list of ``q``, shape ``(q,)``
+    (any sign, as the scalar always was)."""
+    if not (isinstance(x, Sequence) and not isinstance(x, str)):
+        return number(x, field)
+    if len(x) != q:
+        raise ScenarioError(
+            field, f"expected a number or a list of {q} numbers (one per follower), got "
+            f"{len(x)} values"
+        )  # fmt: skip
+    return frozen_array([number(v, f"{field}[{k}]") for k, v in enumerate(x)])
+
+
+def _initial_matrices(
+    x: object, field: str, q: int, n_rules: int, n: int
+) -> float | np.ndarray | None:
+    """``xi_lower`` / ``xi_upper``: None (not given), a number (every entry), or a list of
+    ``q`` matrices ``(n_rules, n)`` (rule ``j``, component ``k``), shape ``(q, n_rules, n)``."""
+    if x is None:
+        return None
+    if not (isinstance(x, Sequence) and not isinstance(x, str)):
+        return number(x, field)
+    if len(x) != q:
+        raise ScenarioError(
+            field, f"expected a number or a list of {q} matrices of shape ({n_rules}, {n}) "
+            f"(one per follower), got a list of {len(x)}"
+        )  # fmt: skip
+    return frozen_array([matrix(m, f"{field}[{k}]", (n_rules, n)) for k, m in enumerate(x)])
+
+
+def _initial(raw: object, q: int, n_rules: int, n: int) -> dict:
+    """The ``initial_*`` fields of :class:`ControllerSpec` (``xi`` is the default of both
+    ``xi_lower`` and ``xi_upper``; each given one replaces it)."""
+    init = keys(raw, "controller.initial", INITIAL_KEYS)
+    out = {f"initial_{k}": _initial_values(init.get(k, 0.0), f"controller.initial.{k}", q)
+           for k in INITIAL_SCALARS}  # fmt: skip
+    out["initial_xi"] = number(init.get("xi", 0.0), "controller.initial.xi")
+    for k in ("xi_lower", "xi_upper"):
+        out[f"initial_{k}"] = _initial_matrices(
+            init.get(k), f"controller.initial.{k}", q, n_rules, n
+        )
+    return out
+
+
+def _controller(raw: object, q: int, *, n_rules: int, n: int) -> ControllerSpec:
     d = keys(raw, "controller", CONTROLLER_KEYS, {f"gamma{k}" for k in range(1, 9)})
+    # gamma1, gamma2 are analysis constants of (18)-(19) (> 0); gamma3..gamma8 adaptation
+    # rates of (15), where 0 freezes that law
     gamma = np.stack(
-        [per_follower(d[f"gamma{k}"], f"controller.gamma{k}", q) for k in range(1, 9)], 1
-    )
+        [per_follower(d[f"gamma{k}"], f"controller.gamma{k}", q, positive=k <= 2)
+         for k in range(1, 9)], 1
+    )  # fmt: skip
     kappa = np.stack(
         [per_follower(d.get(f"kappa{k}", 1.0), f"controller.kappa{k}", q) for k in range(1, 6)], 1
     )
-    init = keys(d.get("initial", {}), "controller.initial", INITIAL_KEYS)
 
     def pos(key: str, default: float) -> float:
         return number(d.get(key, default), f"controller.{key}", lo=0.0, lo_open=True)
@@ -340,10 +396,10 @@ def _controller(raw: object, q: int) -> ControllerSpec:
         projection_bound=pos("projection_bound", 10.0),
         projection_tolerance=pos("projection_tolerance", 0.1),
         leakage=number(d.get("leakage", 0.0), "controller.leakage", lo=0.0),
-        **{
-            f"initial_{k}": number(init.get(k, 0.0), f"controller.initial.{k}")
-            for k in INITIAL_KEYS
-        },
+        leader_info=options.choice(
+            d.get("leader_info", "observer"), "controller.leader_info", LEADER_INFO
+        ),
+        **_initial(d.get("initial", {}), q, n_rules, n),
     )
 
 
@@ -400,22 +456,28 @@ def _state_box(raw: object, n: int) -> np.ndarray:
     return box
 
 
+def _names(raw: object, field: str) -> tuple[str, ...]:
+    if (
+        isinstance(raw, str)
+        or not isinstance(raw, list)
+        or not all(isinstance(c, str) and c for c in raw)
+    ):
+        raise ScenarioError(field, f"expected a list of names, got {echo(raw)}")
+    return tuple(raw)
+
+
 def _report(raw: object) -> ReportSpec:
-    """The optional ``report`` mapping: ``companions`` (names or paths), ``derived_from``."""
+    """The optional ``report`` mapping: ``companions`` (names or paths), ``derived_from``,
+    ``fair`` (the fair comparison's scenarios)."""
     if raw is None:
         return ReportSpec()
-    d = keys(raw, "report", {"companions", "derived_from"})
-    comp = d.get("companions") or []
-    if (
-        isinstance(comp, str)
-        or not isinstance(comp, list)
-        or not all(isinstance(c, str) and c for c in comp)
-    ):
-        raise ScenarioError("report.companions", f"expected a list of names, got {echo(comp)}")
+    d = keys(raw, "report", {"companions", "derived_from", "fair"})
+    comp = _names(d.get("companions") or [], "report.companions")
     base = d.get("derived_from")
     if base is not None and not (isinstance(base, str) and base):
         raise ScenarioError("report.derived_from", f"expected a name, got {echo(base)}")
-    return ReportSpec(tuple(comp), base)
+    fair = None if d.get("fair") is None else _names(d["fair"], "report.fair")
+    return ReportSpec(comp, base, fair)
 
 
 def scenario_from_data(data: object, source: str = "") -> Scenario:
@@ -450,19 +512,22 @@ def scenario_from_data(data: object, source: str = "") -> Scenario:
                 else f"leaders[{k - len(followers)}].name"
             )
             raise ScenarioError(where, f"expected distinct agent names, got {echo(nm)} twice")
+    topology = _topology(d["topology"], names, [a.name for a in leaders])  # edges, topology
+    fuzzy = _fuzzy(d["fuzzy"], n)
     return Scenario(
         name=name,
         description=str(d.get("description", "")),
         n_state=n,
         leaders=leaders,
         followers=followers,
-        **_topology(d["topology"], names, [a.name for a in leaders]),  # edges, topology
-        fuzzy=_fuzzy(d["fuzzy"], n),
-        controller=_controller(d["controller"], len(followers)),
+        **topology,
+        fuzzy=fuzzy,
+        controller=_controller(d["controller"], len(followers), n_rules=fuzzy.n_rules, n=n),
         state_box=_state_box(d.get("bounds", {}), n),
         simulation=_simulation(d.get("simulation")),
         source=source,
         report=_report(d.get("report")),
+        baselines=parse_baselines(d.get("baselines"), n),
     )
 
 

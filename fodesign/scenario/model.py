@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import sympy as sp
 
+from fodesign.scenario.baselines import BaselinesSpec
+
 if TYPE_CHECKING:  # plants import this module (frozen_array); the type is for readers only
     from fodesign.scenario.plants import Plant
 
@@ -119,6 +121,9 @@ class FuzzySpec:
 
     Arrays have shape ``(n_state, n_sets)``: set ``j`` of component ``k``.
     ``rule_base`` is ``"paired"`` (rule j uses set j of every component) or ``"grid"``.
+    ``basis`` is the basis the controller (9), (15) uses: ``"it2"`` (the lower and upper
+    bases ``L``, ``R`` of (2)) or ``"type1"`` (the type-1 basis of the principal sets, in both
+    places; an ablation, :func:`fodesign.symbolic.fuzzy.principal_sets`).
     """
 
     rule_base: str
@@ -127,6 +132,7 @@ class FuzzySpec:
     lower_spreads: np.ndarray
     upper_centers: np.ndarray
     upper_spreads: np.ndarray
+    basis: str = "it2"
 
     @property
     def n_sets(self) -> int:
@@ -144,7 +150,18 @@ class ControllerSpec:
 
     ``gamma`` has shape ``(Q, 8)`` (gamma1..gamma8), ``kappa`` ``(Q, 5)``; ``eps1``, ``eps2``
     shape ``(Q,)``. ``sign`` is ``"tanh"`` (tanh(k x)) or ``"sat"`` (boundary layer of width
-    1/k). ``leakage`` is the sigma-modification rate (0 = off, as in the paper).
+    1/k). ``leakage`` is the sigma-modification rate (0 = off, as in the paper). A gamma3..gamma8
+    of 0 freezes that law (15) (its leakage too): the parameter keeps its initial value.
+
+    Initial adaptive states: ``initial_beta``, ``initial_mu``, ``initial_n_hat``,
+    ``initial_m_hat`` a number (every follower's, as the file wrote it) or one value per
+    follower, shape ``(Q,)``; ``initial_xi_lower`` / ``initial_xi_upper`` a number (every
+    entry), shape ``(Q, n_rules, n_state)``, or None: every entry ``initial_xi``.
+    :func:`fodesign.symbolic.network.initial_adaptive` resolves them.
+
+    ``leader_info`` is ``"observer"`` (the distributed observer (6)-(7), the paper) or
+    ``"ideal"`` (the true containment reference ``r_i = sum_k xi_ik v_k`` in place of
+    ``Upsilon_i`` and ``Ytil := 0``: an ablation).
     """
 
     gamma: np.ndarray
@@ -156,11 +173,14 @@ class ControllerSpec:
     projection_bound: float
     projection_tolerance: float
     leakage: float
-    initial_beta: float
-    initial_mu: float
-    initial_n_hat: float
-    initial_m_hat: float
+    initial_beta: float | np.ndarray
+    initial_mu: float | np.ndarray
+    initial_n_hat: float | np.ndarray
+    initial_m_hat: float | np.ndarray
     initial_xi: float
+    initial_xi_lower: float | np.ndarray | None = None
+    initial_xi_upper: float | np.ndarray | None = None
+    leader_info: str = "observer"
 
 
 @dataclass(frozen=True, eq=False)
@@ -227,11 +247,14 @@ class ReportSpec:
 
     ``companions``: scenarios (built-in names or paths) checked, simulated and measured beside
     this one; ``derived_from``: the scenario this one modifies (its ``# repaired:`` change
-    markers are listed against it, and its report opens with the modified-problem banner).
+    markers are listed against it, and its report opens with the modified-problem banner);
+    ``fair``: the scenarios (built-in names or paths) of the report's fair comparison (issue 13;
+    None: this scenario and its companions).
     """
 
     companions: tuple[str, ...] = ()
     derived_from: str | None = None
+    fair: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -252,6 +275,9 @@ class Scenario:
     report: ReportSpec = field(default_factory=ReportSpec)
     #: The modes and switching rule (None: the single graph of ``edges``; see :attr:`modes`).
     topology: TopologySpec | None = None
+    #: Parameters of the comparison controllers (the optional ``baselines`` section; default:
+    #: section 5.2, :mod:`fodesign.scenario.baselines`).
+    baselines: BaselinesSpec = field(default_factory=BaselinesSpec)
 
     @property
     def modes(self) -> tuple[TopologyMode, ...]:

@@ -19,15 +19,16 @@ ROOT = Path(__file__).resolve().parents[2]
 CORE = {"errors", "options", "registry", "atomic", "versions"}
 PACKAGES = (
     "scenario", "graph", "symbolic", "fde", "simulation", "metrics", "baselines", "check",
-    "report", "cli", "codegen", "lmi", "sweep", "tune",
+    "compare", "report", "cli", "codegen", "lmi", "sweep", "tune",
 )  # fmt: skip
 #: Arrows DESIGN forbids outright (besides any cycle): the pure packages stay pure, and the
 #: simulator takes its controller as an object (the composition roots wire the C one in).
 FORBIDDEN = {
     "fde": set(PACKAGES) - {"fde"},
     "lmi": set(PACKAGES) - {"lmi"} | {"core"},
-    "simulation": {"codegen", "report", "cli", "sweep", "tune", "check"},
+    "simulation": {"codegen", "report", "cli", "sweep", "tune", "check", "compare"},
     "scenario": set(PACKAGES) - {"scenario", "fde", "lmi"},
+    "compare": {"report", "cli"},  # after metrics, before the report that renders its results
 }
 
 
@@ -38,6 +39,8 @@ def package_of(module: str) -> str | None:
         return parts[0]
     if parts[0] != "fodesign" or len(parts) == 1:
         return None
+    if parts[1].startswith("cli_"):  # a subcommand's module is part of the composition root
+        return "cli"
     return "core" if parts[1] in CORE else parts[1]
 
 

@@ -58,7 +58,8 @@ REPORTS = ("paper", "repaired")
 def quick_report_claims(scenario: str) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run([sys.executable, "-m", "fodesign.cli", "report", scenario, "--quick",
-                        "--out", f"{tmp}/r"], check=True, capture_output=True)  # fmt: skip
+                        "--no-fair-comparison", "--out", f"{tmp}/r"],
+                       check=True, capture_output=True)  # fmt: skip
         return claims_table(json.loads(Path(tmp, "r", "metrics.json").read_text()))
 
 

@@ -47,8 +47,9 @@ def _same(a, b) -> bool:
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario", REPORTS)
 def test_quick_report_claims_match_reference(scenario, tmp_path):
-    subprocess.run([sys.executable, "-m", "fodesign.cli", "report", scenario, "--quick", "--out",
-                    str(tmp_path / "r")], check=True, capture_output=True, cwd=ROOT)  # fmt: skip
+    subprocess.run([sys.executable, "-m", "fodesign.cli", "report", scenario, "--quick",
+                    "--no-fair-comparison", "--out", str(tmp_path / "r")],
+                   check=True, capture_output=True, cwd=ROOT)  # fmt: skip
     got = claims_table(json.loads((tmp_path / "r" / "metrics.json").read_text()))
     ref = json.loads((DATA / f"claims_{scenario}.json").read_text())
     assert [c["id"] for c in got] == [c["id"] for c in ref]

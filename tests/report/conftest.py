@@ -36,7 +36,8 @@ def quick_report(tmp_path_factory) -> Built:
     out = tmp_path_factory.mktemp("report") / "quick"
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.run(
-        [sys.executable, "-m", "fodesign.cli", "report", "--quick", "--out", str(out)],
+        [sys.executable, "-m", "fodesign.cli", "report", "--quick", "--no-fair-comparison",
+         "--out", str(out)],
         capture_output=True, text=True, cwd=ROOT, env=env, timeout=600,
     )  # fmt: skip
     return Built(out=out, returncode=proc.returncode, stdout=proc.stdout, stderr=proc.stderr)

@@ -95,7 +95,8 @@ class _Text(HTMLParser):
 def repaired_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("rep") / "r"
     subprocess.run([sys.executable, "-m", "fodesign.cli", "report", "repaired", "--quick",
-                    "--out", str(out)], check=True, capture_output=True, cwd=ROOT)  # fmt: skip
+                    "--no-fair-comparison", "--out", str(out)],
+                   check=True, capture_output=True, cwd=ROOT)  # fmt: skip
     return out
 
 

@@ -56,7 +56,9 @@ def broken_report(tmp_path_factory):
     SECTIONS.register("extra", _test_section, display="Extra")
     try:
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-            code = main(["report", str(src), "--quick", "--out", str(out), "-q"])
+            code = main(
+                ["report", str(src), "--quick", "--no-fair-comparison", "--out", str(out), "-q"]
+            )
     finally:
         SECTIONS.unregister("extra")
     return Run(code, err.getvalue()), out
@@ -207,7 +209,17 @@ def test_a_baseline_registered_once_reaches_the_report(tmp_path):
     CONTROLLERS.register("prop", baseline_controller(proportional), display="P only (fixture)")
     try:
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
-            code = main(["report", "repaired", "--quick", "--out", str(tmp_path / "r"), "-q"])
+            code = main(
+                [
+                    "report",
+                    "repaired",
+                    "--quick",
+                    "--no-fair-comparison",
+                    "--out",
+                    str(tmp_path / "r"),
+                    "-q",
+                ]
+            )
     finally:
         CONTROLLERS.unregister("prop")
     assert code == 0

@@ -17,7 +17,10 @@ from fodesign.sweep.worker import run_case
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("rep") / "r"
-    assert main(["report", "switching", "--quick", "--out", str(out), "-q"]) == 0
+    assert (
+        main(["report", "switching", "--quick", "--no-fair-comparison", "--out", str(out), "-q"])
+        == 0
+    )
     return (out / "report.md").read_text(), (out / "report.html").read_text()
 
 

@@ -15,7 +15,7 @@ from fodesign.report.fmt import seconds
 from fodesign.report.sections.registry import SECTIONS
 
 #: The built-in section modules, imported in page order (each registers its sections).
-_BUILTIN = ("overview", "certificates", "runs", "switching", "reference")
+_BUILTIN = ("overview", "certificates", "runs", "fair", "switching", "reference")
 for _name in _BUILTIN:
     importlib.import_module(f"fodesign.report.sections.{_name}")
 

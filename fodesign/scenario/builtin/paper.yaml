@@ -146,3 +146,7 @@ simulation:
 
 report:
   companions: [repaired]  # the repaired example is checked and measured beside it
+  # the fair comparison (tuned controllers, held-out seeds, ablations) runs where the proposed
+  # law contains: this example blows up under every controller at its printed values (the
+  # report's runs show it); moving is repaired with leaders that keep moving
+  fair: [repaired, moving]

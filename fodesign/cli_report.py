@@ -1,0 +1,128 @@
+"""The ``fodesign report`` subcommand: options, the fair comparison (issue 13), the report.
+
+Kept beside :mod:`fodesign.cli` (which registers it) so the composition root stays one screen
+per subcommand; the work is :func:`fodesign.report.build.build_report` and
+:func:`fodesign.compare.fair.fair_comparison`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from fodesign.errors import EXIT_CONDITIONS_FAIL, EXIT_OK
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Run ``fodesign report``: validate every option, then the fair comparison, the report."""
+    import shlex
+    import time
+
+    from fodesign.atomic import check_output_dir
+    from fodesign.options import positive_options
+    from fodesign.report.build import build_report, resolve_scenarios, sweep_plan, write_report
+
+    # validate every option before anything runs or is written
+    positive_options(("--t-end", args.t_end), ("--scaling-horizon", args.scaling_horizon))
+    out = check_output_dir(args.out, "--out")
+    resolve_scenarios(args.scenario)  # unknown name / invalid file: exit 2 before any work
+    sweep_plan(args.scenario, quick=args.quick, scaling_horizon=args.scaling_horizon)
+    t0 = time.perf_counter()
+    parts = [args.scenario, "--out", str(out)]
+    parts += (["--t-end", f"{args.t_end:g}"] if args.t_end is not None else []) + (
+        ["--quick"] if args.quick else []
+    )
+    parts += ["--no-fair-comparison"] if args.no_fair_comparison else []
+    parts += ["--tuned", args.tuned] if args.tuned else []
+    if args.scaling_horizon is not None:
+        parts += ["--scaling-horizon", f"{args.scaling_horizon:g}"]
+    command = "fodesign report " + " ".join(shlex.quote(a) for a in parts)
+    fair = _fair_comparison(args)
+    report = build_report(args.scenario, t_end=args.t_end, quick=args.quick, command=command,
+                          scaling_horizon=args.scaling_horizon, fair_comparison=fair,
+                          progress=not args.quiet)  # fmt: skip
+    write_report(report, out)
+    counts: dict[str, int] = {}
+    for c in report.claims:
+        counts[c.verdict] = counts.get(c.verdict, 0) + 1
+    comps = ", ".join(c.name for c in report.companions)
+    print(f"report on {report.subject.name}" + (f" (+ {comps})" if comps else "")
+          + f": {len(report.claims)} claims ("
+          + ", ".join(f"{n} {v}" for v, n in counts.items()) + f"); wrote {out / 'report.html'}, "
+          f"report.md, metrics.json and {len(report.figures)} figures in "
+          f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
+    broken = [(n, c) for n, c in report.checks.items() if c.part.unreachable]
+    for name, chk in broken:  # the report is written, but Theorem 1 cannot apply
+        missing = ", ".join(x.item for x in chk.verdict.not_computable)
+        print(
+            f"fodesign: {name}: Assumption 1 fails: followers {', '.join(chk.part.unreachable)}"
+            f" are not reached from any leader; not computable: {missing}",
+            file=sys.stderr,
+        )
+    return EXIT_CONDITIONS_FAIL if broken else EXIT_OK
+
+
+def _fair_comparison(args: argparse.Namespace) -> dict | None:
+    """The report's fair comparison (issue 13), unless ``--no-fair-comparison``."""
+    if args.no_fair_comparison:
+        return None
+    if args.workers is not None:
+        from fodesign.options import integer
+
+        integer(args.workers, "--workers", lo=1)
+    from fodesign.compare.fair import FULL, QUICK, fair_comparison, fair_scenarios, tuned_from
+
+    names = fair_scenarios(args.scenario)
+    tuned = tuned_from(args.tuned, names) if args.tuned else None
+
+    def say(line: str) -> None:
+        if not args.quiet:
+            print(f"fodesign report: {line}", file=sys.stderr, flush=True)
+
+    return fair_comparison(names, options=QUICK if args.quick else FULL, tuned_files=tuned,
+                           workers=args.workers, scheduler=args.scheduler, say=say)  # fmt: skip
+
+
+def add_report(sub) -> None:
+    """The ``fodesign report`` subcommand."""
+    rp = sub.add_parser(
+        "report",
+        help="verification report: html, md, metrics.json, figures",
+        description="The verification report: certificates, simulations of the "
+        "proposed controller and the baselines, and every numerical claim of the "
+        "paper next to our measurement with a verdict.",
+    )
+    rp.add_argument("scenario", nargs="?", default="paper", help="built-in name or YAML path")
+    rp.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    rp.add_argument(
+        "--t-end",
+        type=float,
+        metavar="T",
+        help="horizon of the simulations [s] (scenario's default; 1 with --quick)",
+    )
+    rp.add_argument(
+        "--quick",
+        action="store_true",
+        help="short horizons, few agents in the scaling sweep (for tests)",
+    )
+    rp.add_argument("--scaling-horizon", type=float, metavar="SECONDS",
+                    help="horizon of the runtime sweep over Q = 5..1000 followers (history "
+                         "soe) [s] (default: what fits ~2 minutes; 0.2 with --quick)")  # fmt: skip
+    rp.add_argument("--no-fair-comparison", action="store_true",
+                    help="skip the fair comparison (tuned controllers judged on held-out seeds, "
+                         "ablations; ~4 min with --quick, ~12 min without)")  # fmt: skip
+    rp.add_argument("--tuned", metavar="DIR",
+                    help="reuse the tune files of a previous report (its tuned/ folder) "
+                         "instead of tuning again")  # fmt: skip
+    rp.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Dask scheduler for the fair comparison (default: a LocalCluster)",
+    )
+    rp.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="LocalCluster workers of the fair comparison (default: cores)",
+    )
+    rp.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")

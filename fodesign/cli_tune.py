@@ -1,0 +1,80 @@
+"""The ``fodesign tune`` subcommand: tune one controller on tuning seeds, write a tune file.
+
+Kept beside :mod:`fodesign.cli` (which registers it) so the composition root stays one screen
+per subcommand; the work is :func:`fodesign.tune.tune`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from fodesign.errors import EXIT_OK
+
+
+def add_tune(sub) -> None:
+    """The ``fodesign tune`` subcommand."""
+    t = sub.add_parser(
+        "tune", help="tune a controller's free parameters on tuning seeds: a tune file (JSON)",
+        description="Tune the proposed controller (gamma3..gamma8 in three groups, sign_k), the "
+        "PID baseline (per-axis K_p, K_i, K_d) or the type-1 fuzzy baseline (input, rate and "
+        "output scaling) with bounded Nelder-Mead and restarts, on the mean over the tuning "
+        "seeds of ITAE(max_i dist(s_i, Co)) + 1e-5 * effort, with a budget of simulations run "
+        "on Dask. Writes gains, objective, objective_initial, objective_final, budget and "
+        "tuning_seeds to the --out file. Evaluation seeds (draws >= 1000) are never used.",
+    )  # fmt: skip
+    t.add_argument("scenario", help="built-in scenario name or YAML path")
+    t.add_argument("--controller", required=True, metavar="NAME",
+                   help="pid, type1 or proposed")  # fmt: skip
+    t.add_argument("--budget", required=True, type=int, metavar="N",
+                   help="simulations to spend (candidates x tuning seeds)")  # fmt: skip
+    t.add_argument("--out", required=True, metavar="FILE.json", help="the tune file")
+    t.add_argument("--tuning-seeds", type=int, default=2, metavar="K",
+                   help="tuning draws 0..K-1 (default 2)")  # fmt: skip
+    t.add_argument("--horizon", type=float, default=None, metavar="T",
+                   help="horizon of each run [s] (default 10)")  # fmt: skip
+    t.add_argument("--step", type=float, default=None, metavar="H",
+                   help="solver step [s] (default 0.001)")  # fmt: skip
+    t.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    t.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster worker processes (default: cores)")  # fmt: skip
+    t.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    """Run ``fodesign tune``: validate everything, tune, write the file atomically."""
+    from fodesign.atomic import check_output_file, write_json
+    from fodesign.options import integer, positive
+    from fodesign.tune import HORIZON, STEP, controller_id, draws_campaign, json_ready, tune
+
+    out = check_output_file(args.out, "--out")
+    ctrl = controller_id(args.controller)
+    integer(args.budget, "--budget", lo=1)
+    integer(args.tuning_seeds, "--tuning-seeds", lo=1, hi=999)
+    if args.budget < args.tuning_seeds:
+        from fodesign.errors import ScenarioError
+
+        raise ScenarioError("--budget", f"expected at least one candidate ({args.tuning_seeds} "
+                                        f"simulations), got {args.budget}")  # fmt: skip
+    if args.workers is not None:
+        integer(args.workers, "--workers", lo=1)
+    horizon = positive(HORIZON if args.horizon is None else args.horizon, "--horizon")
+    step = positive(STEP if args.step is None else args.step, "--step")
+    draws_campaign(args.scenario, controller=ctrl, t_end=horizon, step=step)  # exit 2 early
+
+    def progress(done: int, budget: int, best: float) -> None:
+        if not args.quiet:
+            print(f"tune {ctrl}: {done}/{budget} simulations, best objective {best:.6g}",
+                  file=sys.stderr, flush=True)  # fmt: skip
+
+    res = tune(args.scenario, controller=ctrl, budget=args.budget,
+               tuning_seeds=args.tuning_seeds, t_end=horizon, step=step,
+               workers=args.workers, scheduler=args.scheduler, progress=progress)  # fmt: skip
+    write_json(out, json_ready(res))
+    print(
+        f"tune {ctrl} on {args.scenario}: objective {res['objective_initial']:.6g} -> "
+        f"{res['objective_final']:.6g} in {res['simulations']} simulations; wrote {out}"
+    )
+    print(json.dumps(res["gains"]), file=sys.stderr if args.quiet else sys.stdout)
+    return EXIT_OK

@@ -1,0 +1,259 @@
+"""The "Fair comparison" section (issue 13): tuned baselines, held-out seeds, paired tests,
+ablations of the adaptive law, the moving hull, per-seed distributions.
+
+It renders ``report.fair_comparison`` (the ``fair_comparison`` dict of ``metrics.json``, built by
+:mod:`fodesign.compare.fair`) and is omitted when the report has none. Statistics are those of
+:mod:`fodesign.compare.stats`; the Table 3 claims it decides are
+:mod:`fodesign.report.evaluators_fair`.
+"""
+
+from __future__ import annotations
+
+from fodesign.compare import stats
+from fodesign.report.document import (
+    Callout,
+    Paragraph,
+    Section,
+    Span,
+    Subsection,
+    Table,
+    b,
+    code,
+    muted,
+    rich,
+    status,
+)
+from fodesign.report.fair_figures import SECTION_PREFIX, label
+from fodesign.report.fmt import num, seconds
+from fodesign.report.sections.registry import SECTIONS
+
+_ORDER = ("symbolic", "pid", "type1")
+
+
+def _verdict(v: str) -> Span | str:
+    if v == "outperforms":
+        return status(v, True)
+    if v == "worse":
+        return status(v, False)
+    return muted(v)
+
+
+def _interval(iv, coverage=None, confidence: float = 0.95) -> tuple:
+    """``[lo, hi]``, with the attained coverage when it is below the stated level (small n)."""
+    lo, hi = iv if iv else (None, None)
+    low = coverage is not None and lo is not None and float(coverage) < confidence - 1e-12
+    return (f"[{num(lo)}, {num(hi)}]", muted(f" coverage {float(coverage):.0%}") if low else "")
+
+
+def _rate(x) -> str:
+    return "—" if x is None else f"{float(x):.0%}"
+
+
+def _method(fc: dict) -> list:
+    tu, ev = list(fc.get("tuning_seeds", [])), list(fc.get("evaluation_seeds", []))
+    budgets = sorted({t.get("budget") for per in fc.get("tuned", {}).values() for t in per.values()
+                      if t.get("budget") is not None} or ({fc["budget"]} if fc.get("budget")
+                                                          else set()))  # fmt: skip
+    text = rich(
+        b("Method."), " Every controller's free parameters (the baselines' gains and scalings, "
+        "the proposed method's adaptation rates γ₃..γ₈ and sign slope; ε₁, ε₂ of (18) do not "
+        "enter the simulated law) are tuned by the same optimiser on the same "
+        "objective and budget, on tuning seeds only; every verdict below is computed on "
+        "evaluation seeds never seen by the tuner. Objective: ", fc.get("objective", "—"),
+        ". Optimiser: ", fc.get("optimiser", "—"), ". Budget: ",
+        ", ".join(f"{x:g}" for x in budgets) or "—", " simulations per tuning. Seeds: ",
+        f"{len(tu)} tuning, {len(ev)} evaluation. Horizon {num(fc.get('horizon'))} s, step "
+        f"h = {num(fc.get('step'))} s", " (quick)" if fc.get("quick") else "",
+        f"; computed in {seconds(fc.get('wall_time_s'))}." if fc.get("wall_time_s") else ".",
+    )  # fmt: skip
+    stat = rich(
+        "Statistics: per controller and metric, mean and median over the runs that did not blow "
+        "up, with the ", stats.INTERVAL_METHOD, "; blow-ups as a rate. Paired test per metric: "
+        "Wilcoxon signed-rank over the evaluation seeds (two-sided, zero_method = ",
+        code(stats.ZERO_METHOD), "), a blow-up ranked worst (replaced by a value above every "
+        "finite value of both arms; both blown up = a tie); \u201coutperforms\u201d needs "
+        "p < α and the proposed method lower. Effect: matched-pairs rank-biserial correlation "
+        "r (> 0: the proposed method lower). Δ: ", stats.MEDIAN_DIFFERENCE, ". All metrics: "
+        "lower is better.",
+    )  # fmt: skip
+    out = [Paragraph(text), Paragraph(stat, note=True)]
+    common = sorted(set(tu) & set(ev))
+    if common:
+        out.append(Callout(rich(b("Tuning and evaluation seeds overlap: "),
+                                ", ".join(map(str, common)), "."), "bad"))  # fmt: skip
+    else:
+        out.append(Paragraph(rich(status("tuning and evaluation seeds are disjoint", True),
+                                  f": tuning {_seeds(tu)}; evaluation {_seeds(ev)}."),
+                             note=True))  # fmt: skip
+    return out
+
+
+def _seeds(seeds: list) -> str:
+    if len(seeds) > 12:
+        return ", ".join(map(str, seeds[:10])) + f", … ({len(seeds)} in metrics.json)"
+    return ", ".join(map(str, seeds)) or "—"
+
+
+def _gains(g) -> str:
+    if isinstance(g, dict):
+        return "; ".join(f"{k} = {num(v)}" for k, v in g.items())
+    return num(g)
+
+
+def _tuned(fc: dict, sc: str) -> list:
+    per = fc.get("tuned", {}).get(sc, {})
+    if not per:
+        return [Paragraph(("No tuned gains recorded for this scenario.",), note=True)]
+    rows = []
+    for ctrl in sorted(per, key=lambda c: (_ORDER + (c,)).index(c)):
+        t = per[ctrl]
+        rows.append(((label(ctrl),), (_gains(t.get("gains")),),
+                     (f"{num(t.get('objective_initial'))} → {num(t.get('objective_final'))}",),
+                     (num(t.get("budget")),), (str(len(t.get("tuning_seeds") or [])),),
+                     (code(t["file"]) if t.get("file") else "—",)))  # fmt: skip
+    return [
+        Table(
+            (
+                ("controller",),
+                ("tuned gains",),
+                ("objective initial → final",),
+                ("budget",),
+                ("tuning seeds",),
+                ("tune file",),
+            ),
+            tuple(rows),
+            frozenset({3, 4}),
+            ("Tuned parameters (the file each row cites holds them)",),
+        )
+    ]
+
+
+def _sort_key(fc: dict, row: dict) -> tuple:
+    metrics = list(fc.get("metrics", []))
+    m = row.get("metric")
+    c = row.get("controller")
+    return (metrics.index(m) if m in metrics else len(metrics),
+            _ORDER.index(c) if c in _ORDER else len(_ORDER))  # fmt: skip
+
+
+def _table(fc: dict, sc: str) -> Table:
+    rows = sorted((r for r in fc.get("table", []) if r.get("scenario") == sc),
+                  key=lambda r: _sort_key(fc, r))  # fmt: skip
+    out = tuple(
+        (
+            (r["metric"],),
+            (label(r["controller"]),),
+            (num(r.get("mean")),),
+            (num(r.get("median")),),
+            _interval(r.get("interval"), r.get("coverage")),
+            (str(r.get("n", "—")),),
+            (_rate(r.get("blowup_rate")),),
+        )
+        for r in rows
+    )
+    return Table(
+        (
+            ("metric",),
+            ("controller",),
+            ("mean",),
+            ("median",),
+            ("95 % interval",),
+            ("n",),
+            ("blow-up rate",),
+        ),
+        out,
+        frozenset({2, 3, 4, 5, 6}),
+        ("Held-out evaluation: per controller and metric (runs without blow-up)",),
+    )
+
+
+def _test_rows(tests: list, fc: dict) -> tuple:
+    tests = sorted(
+        tests,
+        key=lambda t: _sort_key(fc, {"metric": t.get("metric"), "controller": t.get("against")}),
+    )
+    return tuple(((t["metric"],), (label(t.get("against", "—")),), (num(t.get("p_value")),),
+                  (num(t.get("effect")),), (num(t.get("median_difference")),),
+                  (_verdict(t.get("verdict", "—")),), (str(t.get("n", "—")),))
+                 for t in tests)  # fmt: skip
+
+
+def _tests(fc: dict, sc: str) -> Table:
+    tests = [t for t in fc.get("tests", []) if t.get("scenario") == sc]
+    return Table((("metric",), ("proposed vs",), ("p (Wilcoxon)",), ("effect r",), ("Δ median",),
+                  ("verdict",), ("n",)), _test_rows(tests, fc), frozenset({2, 3, 4, 6}),
+                 ("Paired tests, proposed against each tuned baseline",))  # fmt: skip
+
+
+def _arm(t: dict) -> tuple:
+    """A test's verdict naming its first arm (``full: outperforms``): the orientation is data."""
+    if not t.get("verdict"):
+        return ("—",)
+    return (f"{label(t.get('controller', '?'))}: ", _verdict(t["verdict"]))
+
+
+def _ablations(fc: dict, sc: str) -> list:
+    abl = [a for a in fc.get("ablations", []) if a.get("scenario") == sc]
+    if not abl:
+        return []
+    rows = []
+    for a in abl:
+        tests = {t.get("metric"): t for t in a.get("tests", [])}
+        for k, (m, s) in enumerate(a.get("metrics", {}).items()):
+            t = tests.get(m, {})
+            rows.append(((b(a["variant"]) if k == 0 else "",),
+                         (a.get("description", "") if k == 0 else "",), (m,),
+                         (num(s.get("median")),), _interval(s.get("interval"), s.get("coverage")),
+                         (_rate(s.get("blowup_rate")),), (num(t.get("p_value")),),
+                         (num(t.get("effect")),), _arm(t)))  # fmt: skip
+    table = Table((("variant",), ("what changes",), ("metric",), ("median",), ("95 % interval",),
+                   ("blow-up rate",), ("p",), ("effect r",), ("verdict of the full law",)),
+                  tuple(rows), frozenset({3, 4, 5, 6, 7}),
+                  ("Ablations inside the same adaptive law, on the same seeds, each tested "
+                   "against the full law (the cell names the arm the verdict is about: "
+                   "full: outperforms = the part the variant removes or changes measurably "
+                   "helps; effect r > 0: that arm lower)",))  # fmt: skip
+    return [Subsection(("Ablations",), (table,), collapsible="open")]
+
+
+def _it2(fc: dict, sc: str) -> list:
+    v = fc.get("it2_verdict", {}).get(sc)
+    if not v:
+        return []
+    return [Callout(rich(b("Does the IT2 part help?"), " ", b(v.get("verdict", "—")), ". ",
+                         v.get("detail", "")), "warn")]  # fmt: skip
+
+
+def _leaders(fc: dict, sc: str) -> list:
+    ls = fc.get("leader_speed", {}).get(sc)
+    if not ls:
+        return []
+    a, z = ls.get("window") or (None, None)
+    return [Paragraph((f"Leaders over the measuring window [{num(a)}, {num(z)}] s: speed min "
+                       f"{num(ls.get('speed_min'))}, mean {num(ls.get('speed_mean'))} per s, "
+                       f"hull displacement {num(ls.get('displacement'))}.",))]  # fmt: skip
+
+
+def _claims(report, sc: str) -> list:
+    claims = [c for c in getattr(report, "claims", ()) if c.id == "outperforms_baselines"]
+    o = claims[0].on(sc) if claims else None
+    if o is None:
+        return []
+    return [Paragraph(rich("Claim ", code("outperforms_baselines"), " on this scenario: ",
+                           Span(o.verdict, "verdict"), f" ({o.measured})."))]  # fmt: skip
+
+
+@SECTIONS.decorator("fair", display="Fair comparison")
+def fair(report) -> Section | None:
+    """Tuned gains, held-out table, paired tests, ablations, IT2 verdict, distributions."""
+    fc = getattr(report, "fair_comparison", None)
+    if fc is None:
+        return None
+    subs = []
+    for sc in fc.get("scenarios", []):
+        figs = tuple(f for sec, f in getattr(report, "figures", ()) if sec == SECTION_PREFIX + sc)
+        blocks = [*_leaders(fc, sc), *_tuned(fc, sc), _table(fc, sc), _tests(fc, sc),
+                  *_claims(report, sc), *_ablations(fc, sc), *_it2(fc, sc), *figs]  # fmt: skip
+        subs.append(Subsection((sc,), tuple(blocks)))
+    return Section("fair", "Fair comparison: tuned baselines, held-out seeds, ablations",
+                   (*_method(fc), *subs))  # fmt: skip
