@@ -9,8 +9,11 @@ on another worker. Rerunning on the same folder computes only the cases without 
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Callable, Mapping, Sequence
@@ -98,9 +101,25 @@ def _client(scheduler: str | None, workers: int | None):
             msg = f"expected a reachable Dask scheduler address, got {echo(scheduler)} ({exc})"
             raise ScenarioError("--scheduler", msg) from None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", silence_logs=40)  # fmt: skip
+    with _sigint_ignored():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=40)  # fmt: skip
     return Client(cluster), True
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """Spawn worker processes with SIGINT ignored (an ignored signal survives exec, and Python
+    then installs no KeyboardInterrupt handler): Ctrl-C on the terminal's process group stops
+    the main process, which closes the cluster, instead of a traceback from every worker."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def _check_dir(out: Path, campaign: Campaign) -> None:
