@@ -299,6 +299,27 @@ def it2_verdict(tests: list[dict]) -> dict:
     return {"verdict": verdict, "detail": detail}
 
 
+def _read_tune_file(path: str | Path, opts: FairOptions) -> dict:
+    """A tune file to evaluate again; one of another protocol (horizon, step) is refused."""
+    import json
+
+    from fodesign.errors import ScenarioError, echo
+
+    try:
+        res = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ScenarioError("--tuned", f"expected a tune file (JSON), got {echo(str(path))} "
+                                       f"({type(exc).__name__})") from None  # fmt: skip
+    if not isinstance(res, dict) or not {"gains", "tuning_seeds"} <= set(res):
+        raise ScenarioError("--tuned", f"expected a tune file with gains and tuning_seeds, got "
+                                       f"{echo(str(path))}")  # fmt: skip
+    for key, want in (("horizon", opts.horizon), ("step", opts.step)):
+        if res.get(key, want) != want:
+            raise ScenarioError("--tuned", f"expected a file tuned with {key} {want:g}, got "
+                                           f"{res[key]!r} in {echo(str(path))}")  # fmt: skip
+    return res
+
+
 def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluation: list[int],
                    client, tuned_files: dict, out: Path | None,
                    say: Callable[[str], object]) -> dict:  # fmt: skip
@@ -324,9 +345,7 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
             if out is not None:
                 write_json(out / res["file"], json_ready(res))
         else:
-            import json
-
-            res = json.loads(Path(src).read_text(encoding="utf-8")) | {"file": str(src)}
+            res = _read_tune_file(src, opts) | {"file": str(src)}
         if set(res["tuning_seeds"]) & set(evaluation):
             raise AssertionError(f"{ctrl}: tuned on an evaluation seed")
         tuned[ctrl] = res

@@ -130,3 +130,19 @@ def test_tuned_files_of_a_report_are_found_again(tmp_path):
     found = tuned_from(tmp_path, ["repaired"])
     assert set(found) == {("repaired", c) for c in COMPARED}
     assert tuned_from(tmp_path / "tuned", ["repaired"]) == found
+
+
+@pytest.mark.parametrize(
+    "content, match",
+    [("{not json", "tune file"), ("[1, 2]", "gains and tuning_seeds"),
+     ('{"gains": {}, "tuning_seeds": [0], "horizon": 3.0}', "horizon 10")],
+)  # fmt: skip
+def test_a_bad_or_foreign_tune_file_is_refused_by_name(tmp_path, content, match):
+    from fodesign.compare.fair import _read_tune_file
+    from fodesign.errors import ScenarioError
+
+    f = tmp_path / "x.json"
+    f.write_text(content)
+    with pytest.raises(ScenarioError, match=match) as err:
+        _read_tune_file(f, QUICK)
+    assert err.value.field == "--tuned"
