@@ -169,7 +169,8 @@ def _get(data: dict, path: str):
     return node
 
 
-def _set(data: dict, path: str, value: object) -> None:
+def set_path(data: dict, path: str, value: object) -> None:
+    """Set a dotted path in nested mappings, creating the missing ones."""
     parts = path.split(".")
     node = data
     for seg in parts[:-1]:
@@ -187,9 +188,9 @@ def explicit_defaults(data: dict, params: Sequence[Parameter], n: int) -> dict:
             if p.index is not None:
                 vec = list(cur) if isinstance(cur, list) else [p.default if cur is None
                                                                 else cur] * n  # fmt: skip
-                _set(out, path, [float(v) for v in vec])
+                set_path(out, path, [float(v) for v in vec])
             elif cur is None:
-                _set(out, path, float(p.default))
+                set_path(out, path, float(p.default))
     return out
 
 
@@ -351,6 +352,7 @@ def tune(
         ``wall_time_s``.
     """
     from scipy.optimize import minimize
+    from scipy.stats import qmc
 
     from fodesign.sweep.draw import parsed_base
     from fodesign.sweep.runner import _client, _close, run_variants
@@ -374,34 +376,40 @@ def tune(
     if client is None:
         client, owned = _client(scheduler, workers)
 
-    def objective(x: np.ndarray) -> float:
-        x = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
-        key = tuple(np.round(x, 12))
-        if key in cache:
-            return cache[key]
-        if state["sims"] + len(seeds) > budget:
+    def evaluate(xs: Sequence[np.ndarray]) -> list[float]:
+        """Objectives of candidates (unit cube), new ones in one batch; raises _Budget."""
+        xs = [np.clip(np.asarray(x, dtype=float), 0.0, 1.0) for x in xs]
+        keys = [tuple(np.round(x, 12)) for x in xs]
+        new = [i for i, key in enumerate(keys) if key not in cache]
+        if state["sims"] + len(new) * len(seeds) > budget:
             raise _Budget
-        values = [p.from_unit(xi) for p, xi in zip(params, x, strict=True)]
-        rows = run_variants(camp, [variant(values, params, data, n)], cases=seeds,
-                            client=client)  # fmt: skip
-        state["sims"] += len(seeds)
-        j = float(np.mean([case_objective(r, t_end) for r in rows.to_dict("records")]))
-        cache[key] = j
-        history.append(j)
-        if j < state["best"]:
-            state["best"], state["best_x"] = j, x
-        if progress is not None:
-            progress(state["sims"], budget, state["best"])
-        return j
+        if new:
+            cands = [[p.from_unit(v) for p, v in zip(params, xs[i], strict=True)] for i in new]
+            rows = run_variants(camp, [variant(c, params, data, n) for c in cands], cases=seeds,
+                                client=client).to_dict("records")  # fmt: skip
+            state["sims"] += len(new) * len(seeds)
+            for k, i in enumerate(new):
+                j = float(np.mean([case_objective(r, t_end) for r in rows if r["variant"] == k]))
+                cache[keys[i]] = j
+                history.append(j)
+                if j < state["best"]:
+                    state["best"], state["best_x"] = j, xs[i]
+            if progress is not None:
+                progress(state["sims"], budget, state["best"])
+        return [cache[key] for key in keys]
 
     try:
-        j0 = objective(x0)
-        _explore(objective, x0, params, budget, len(seeds), state, client, camp, data, n, t_end,
-                 seeds, cache, history, progress)  # fmt: skip
+        j0 = evaluate([x0])[0]
+        # the space-filling start: a Latin hypercube of EXPLORE_SHARE of the candidates, one
+        # batch (every worker busy), before Nelder--Mead refines the best point
+        m = min(int(EXPLORE_SHARE * (budget // len(seeds))), budget // len(seeds) - 1)
+        if m >= 1:
+            evaluate(list(qmc.LatinHypercube(d=len(params), seed=DRAWS_SEED).random(m)))
         scale, start = 0.25, state["best_x"]
         while state["sims"] + len(seeds) <= budget and scale > 1e-3:
             try:
-                minimize(objective, start, method="Nelder-Mead", bounds=[(0, 1)] * len(params),
+                minimize(lambda x: evaluate([x])[0], start, method="Nelder-Mead",
+                         bounds=[(0, 1)] * len(params),
                          options={"initial_simplex": _simplex(start, scale), "xatol": 1e-3,
                                   "fatol": 1e-6, "maxfev": 10**6})  # fmt: skip
             except _Budget:
@@ -428,32 +436,6 @@ def tune(
                        for p, a, b in zip(params, init, best, strict=True)],
         "history": history, "wall_time_s": time.perf_counter() - t0,
     }  # fmt: skip
-
-
-def _explore(objective, x0, params, budget, k, state, client, camp, data, n, t_end, seeds,
-             cache, history, progress) -> None:  # fmt: skip
-    """The space-filling start: a Latin hypercube of ``EXPLORE_SHARE`` of the candidates, run
-    as one batch (every worker busy), before Nelder--Mead refines the best point."""
-    from scipy.stats import qmc
-
-    from fodesign.sweep.runner import run_variants
-
-    m = min(int(EXPLORE_SHARE * (budget // k)), budget // k - 1)
-    if m < 1:
-        return
-    pts = qmc.LatinHypercube(d=len(params), seed=DRAWS_SEED).random(m)
-    variants = [variant([p.from_unit(v) for p, v in zip(params, x, strict=True)], params, data,
-                        n) for x in pts]  # fmt: skip
-    rows = run_variants(camp, variants, cases=seeds, client=client).to_dict("records")
-    state["sims"] += m * k
-    for i, x in enumerate(pts):
-        j = float(np.mean([case_objective(r, t_end) for r in rows if r["variant"] == i]))
-        cache[tuple(np.round(x, 12))] = j
-        history.append(j)
-        if j < state["best"]:
-            state["best"], state["best_x"] = j, x
-    if progress is not None:
-        progress(state["sims"], budget, state["best"])
 
 
 def _simplex(x: np.ndarray, scale: float) -> np.ndarray:

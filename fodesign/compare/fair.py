@@ -47,6 +47,7 @@ from fodesign.tune import (
     draws_campaign,
     explicit_defaults,
     json_ready,
+    set_path,
     tune,
 )
 
@@ -188,11 +189,7 @@ def _apply(data: dict, gains: dict) -> dict:
     """``data`` with ``{dotted path: value}`` set (paths as :mod:`fodesign.tune` writes)."""
     out = copy.deepcopy(data)
     for path, value in gains.items():
-        node = out
-        parts = path.split(".")
-        for seg in parts[:-1]:
-            node = node.setdefault(seg, {})
-        node[parts[-1]] = copy.deepcopy(value)
+        set_path(out, path, copy.deepcopy(value))
     return out
 
 
