@@ -40,8 +40,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from fodesign.atomic import check_output_dir, staged_directory, write_json
-from fodesign.errors import OutputPathError, ScenarioError
+from fodesign.atomic import staged_directory, write_json
+from fodesign.compiler import CACHE_ENV, cache_root, writable_cache  # noqa: F401  (public here)
+from fodesign.errors import ScenarioError
 from fodesign.scenario.model import Scenario
 from fodesign.symbolic import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, follower_controller
 from fodesign.symbolic.controller import in_neighbors
@@ -51,8 +52,6 @@ from fodesign.versions import package_versions
 GENERATOR_VERSION = 1
 #: CasADi CodeGenerator options (``prefix`` is added per follower).
 CODEGEN_OPTIONS = {"with_header": True, "casadi_real": "double", "casadi_int": "long long"}
-#: Environment variable naming the cache directory (default: the platform's user cache dir).
-CACHE_ENV = "FODESIGN_CACHE_DIR"
 
 _SANITIZE = re.compile(r"[^0-9a-z]+")
 
@@ -77,46 +76,6 @@ def symbol_prefix(scenario: Scenario, i: int) -> str:
     """
     i = _index(scenario, i, "follower")
     return f"fod_{_ident(scenario.name)}_{_ident(scenario.followers[i].name)}_"
-
-
-def cache_root(cache_dir: str | os.PathLike | None = None) -> Path:
-    """``cache_dir``, else ``$FODESIGN_CACHE_DIR``, else ``platformdirs.user_cache_dir``.
-
-    Only resolves the path; :func:`writable_cache` checks it.
-    """
-    if cache_dir is not None:
-        return Path(cache_dir)
-    env = os.environ.get(CACHE_ENV)
-    if env:
-        return Path(env)
-    import platformdirs  # only when no directory is given
-
-    return Path(platformdirs.user_cache_dir("fodesign"))
-
-
-def writable_cache(cache_dir: str | os.PathLike | None = None) -> Path:
-    """:func:`cache_root`, created if missing, after checking it can be written.
-
-    Raises
-    ------
-    fodesign.errors.OutputPathError
-        One line naming ``FODESIGN_CACHE_DIR`` (how to choose another directory).
-    """
-    root = cache_root(cache_dir)
-    try:
-        check_output_dir(root, CACHE_ENV)
-        root.mkdir(parents=True, exist_ok=True)
-    except OutputPathError as exc:
-        raise OutputPathError(
-            CACHE_ENV, f"{exc.message}; set {CACHE_ENV} to a writable directory"
-        ) from None
-    except OSError as exc:
-        raise OutputPathError(
-            CACHE_ENV,
-            f"expected a writable cache directory, got {str(root)!r} "
-            f"({exc.strerror}); set {CACHE_ENV} to a writable directory",
-        ) from None
-    return root
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-CORE = {"errors", "options", "registry", "atomic", "versions"}
+CORE = {"errors", "options", "registry", "atomic", "versions", "compiler"}
 PACKAGES = (
     "scenario", "graph", "symbolic", "fde", "simulation", "metrics", "baselines", "check",
     "compare", "report", "cli", "codegen", "lmi", "sweep", "tune",

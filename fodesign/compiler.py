@@ -1,0 +1,176 @@
+"""The system C compiler and the cache directory of compiled artefacts (foundation).
+
+Used by :mod:`codegen` (the controllers) and by :mod:`fodesign.fde` (the compiled time loop),
+so it lives below both. The flags are strict on purpose: the generated sources (after
+:func:`codegen.generate.silence_unused_parameters`) compile without a single warning under
+gcc and clang with ``-Wall -Wextra -Werror -pedantic``, and the tests keep it that way.
+
+**Cache directory.** ``$FODESIGN_CACHE_DIR`` if set, else the platform's user cache directory
+(``platformdirs.user_cache_dir("fodesign")``, e.g. ``~/.cache/fodesign`` on Linux); one that
+cannot be created or written is an :class:`fodesign.errors.OutputPathError` naming the
+variable.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shlex
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+from fodesign.atomic import check_output_dir, write_bytes
+from fodesign.errors import OutputPathError
+
+#: Environment variable naming the cache directory (default: the platform's user cache dir).
+CACHE_ENV = "FODESIGN_CACHE_DIR"
+#: Flags of every compilation (objects and shared libraries).
+STRICT_CFLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fPIC")
+#: Extra flags of a shared library.
+SHARED_FLAGS = ("-shared",)
+#: Libraries linked last.
+LIBS = ("-lm",)
+
+
+class CodegenError(RuntimeError):
+    """Generation, compilation or loading of C code failed."""
+
+
+class CompilerNotFoundError(CodegenError, FileNotFoundError):
+    """No C compiler: neither the ``cc`` argument, ``$CC`` nor ``cc`` on ``PATH``."""
+
+
+class CompileError(CodegenError):
+    """The C compiler rejected a source; ``stderr`` holds its diagnostics."""
+
+    def __init__(self, command: list[str], stderr: str) -> None:
+        self.command = list(command)
+        self.stderr = stderr
+        super().__init__(f"C compiler failed: {' '.join(command)}\n{stderr.strip()}")
+
+
+def cache_root(cache_dir: str | os.PathLike | None = None) -> Path:
+    """``cache_dir``, else ``$FODESIGN_CACHE_DIR``, else ``platformdirs.user_cache_dir``.
+
+    Only resolves the path; :func:`writable_cache` checks it.
+    """
+    if cache_dir is not None:
+        return Path(cache_dir)
+    env = os.environ.get(CACHE_ENV)
+    if env:
+        return Path(env)
+    import platformdirs  # only when no directory is given
+
+    return Path(platformdirs.user_cache_dir("fodesign"))
+
+
+def writable_cache(cache_dir: str | os.PathLike | None = None) -> Path:
+    """:func:`cache_root`, created if missing, after checking it can be written.
+
+    Raises
+    ------
+    fodesign.errors.OutputPathError
+        One line naming ``FODESIGN_CACHE_DIR`` (how to choose another directory).
+    """
+    root = cache_root(cache_dir)
+    try:
+        check_output_dir(root, CACHE_ENV)
+        root.mkdir(parents=True, exist_ok=True)
+    except OutputPathError as exc:
+        raise OutputPathError(
+            CACHE_ENV, f"{exc.message}; set {CACHE_ENV} to a writable directory"
+        ) from None
+    except OSError as exc:
+        raise OutputPathError(
+            CACHE_ENV,
+            f"expected a writable cache directory, got {str(root)!r} "
+            f"({exc.strerror}); set {CACHE_ENV} to a writable directory",
+        ) from None
+    return root
+
+
+def find_compiler(cc: str | None = None) -> list[str]:
+    """The C compiler command: ``cc`` if given, else ``$CC``, else ``cc`` on ``PATH``.
+
+    Returns the command as a list (``$CC`` may carry arguments, e.g. ``"ccache gcc"``).
+
+    Raises
+    ------
+    CompilerNotFoundError
+        When the program is not found.
+    """
+    spec = cc if cc is not None else os.environ.get("CC") or "cc"
+    cmd = shlex.split(spec)
+    if not cmd or shutil.which(cmd[0]) is None:
+        raise CompilerNotFoundError(
+            f"cc: expected a C compiler on PATH (argument, $CC or 'cc'), got {spec!r}"
+        )
+    return cmd
+
+
+def compiler_identity(cmd: Sequence[str]) -> str:
+    """First line of ``cc --version`` (part of the cache key of compiled artefacts)."""
+    try:
+        out = subprocess.run(
+            [*cmd, "--version"], capture_output=True, text=True, timeout=60, check=False
+        ).stdout
+    except OSError as exc:  # pragma: no cover - find_compiler found it
+        raise CompilerNotFoundError(f"cc: cannot run {cmd!r}: {exc}") from None
+    return out.splitlines()[0] if out else " ".join(cmd)
+
+
+def build_key(cmd: Sequence[str], flags: Sequence[str]) -> str:
+    """Short hash of the compiler identity and flags."""
+    text = "\n".join([compiler_identity(cmd), *cmd, *flags])
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def compile_library(
+    sources: Sequence[str | os.PathLike],
+    output: str | os.PathLike,
+    *,
+    cc: str | None = None,
+    cflags: Sequence[str] = STRICT_CFLAGS,
+    include_dirs: Sequence[str | os.PathLike] = (),
+) -> Path:
+    """Compile ``sources`` into the shared library ``output`` (written atomically).
+
+    Parameters
+    ----------
+    sources : paths of C files
+    output : path of the ``.so``
+    cc : str, optional
+        Compiler command (see :func:`find_compiler`).
+    cflags : flags
+        Default :data:`STRICT_CFLAGS`; ``-shared`` and ``-lm`` are added.
+    include_dirs : directories passed as ``-I``
+
+    Returns
+    -------
+    Path
+        ``output``. The library is built in a temporary directory and written with
+        :func:`fodesign.atomic.write_bytes` (a new file renamed over the old), so a process
+        that has the old file mapped keeps a valid mapping and a failed build leaves nothing.
+
+    Raises
+    ------
+    CompileError
+        With the compiler's diagnostics when it fails (any warning fails: ``-Werror``).
+    """
+    cmd = find_compiler(cc)
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=output.parent, prefix=f".{output.name}.") as tmp:
+        built = Path(tmp) / output.name
+        args = [
+            *cmd, *cflags, *SHARED_FLAGS, *(f"-I{d}" for d in include_dirs),
+            *(str(s) for s in sources), "-o", str(built), *LIBS,
+        ]  # fmt: skip
+        proc = subprocess.run(args, capture_output=True, text=True, check=False)
+        if proc.returncode != 0 or proc.stderr.strip():
+            raise CompileError(args, proc.stderr or f"exit code {proc.returncode}")
+        write_bytes(output, built.read_bytes(), mode=0o755)
+    return output
