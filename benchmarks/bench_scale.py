@@ -5,8 +5,9 @@
 
 1. D^α y = −y, α = 0.5, h = 1e-3, N = 256 000 (T = 256): ``soe`` and ``fft`` against the
    Mittag-Leffler solution E_α(−t^α) on 2 000 sampled times, the bound ``soe`` reports, and
-   the speed ratio.  For one state both runs are bound by the Python step loop (the history is
-   a small share of a step), so the ratio is also shown where the history dominates:
+   the speed ratios: ``soe`` in the compiled loop (f a CasADi Function, ``engine="c"``) and
+   in the Python loop, against ``fft`` (Python only).  For one state a Python loop is bound by
+   its own overhead, so the ratio is also shown where the history dominates:
    D^α y = −Λ y with 1 000 states.
 2. Memory: peak RSS of a fresh process solving D^α y = −Λ y with 4 000 states by ``soe``
    (``save_every=N``: only the final state kept) at N = 16 000 and N = ``--memory-n``; the
@@ -15,16 +16,20 @@
 Network part (``--network``; the simulator end to end, ``fodesign.simulate(history=...)``):
 
 3. The paper's closed loop (the ``repaired`` scenario: 206 states; the printed ``paper`` one
-   blows up near t = 0.3 s) over T = ``--loop-t`` (50 s), h = 1e-3: ``soe`` against ``fft``,
-   wall time and the largest difference relative to max |y|.
+   blows up near t = 0.3 s) over T = ``--loop-t`` (50 s), h = 1e-3: ``soe`` in the compiled
+   and the Python loop against ``fft``, solver wall time and the largest differences relative
+   to max |y|.
 4. Cost per step against Q (synthetic ``repaired`` networks, ``scaled_scenario``): the solver
    time of 3·``--steps`` minus that of ``--steps`` steps, over 2·``--steps`` (the start-up
    cancels; best of two each), and the log-log slope of a least-squares fit, with the split of
    a step into history (SOE recurrences), RHS (the CasADi network and the integrand g) and
-   delays (the
+   delays (the Python loop, where the timers sit; the
    interpolation of y(t − d) and the running integral), measured by timers around those calls.
 5. Q = ``--big-q`` followers in a fresh process over ``--big-t`` seconds: wall time, peak RSS,
    per-step split, and the extrapolation to T = 50 s (the per-step cost times 50 000 steps).
+
+``--compiled-q Q`` (alone): the compiled loop on a Q-follower network, 0.5 s, in a fresh
+process with an empty cache: the compilation time and the speed against the Python loop.
 
 OPENBLAS_NUM_THREADS defaults to 1 (see bench_fde.py).
 """
@@ -58,37 +63,54 @@ def timed(fn):
     return time.perf_counter() - t0, out
 
 
+def _relax_casadi():
+    import casadi as ca
+
+    t, y = ca.SX.sym("t"), ca.SX.sym("y")
+    return ca.Function("relax", [t, y], [-y])
+
+
 def bench_relaxation(n: int, tol: float) -> None:
+    """fft and soe in the Python loop (f a lambda, its fastest form there) and soe in the
+    compiled loop (the same f as a CasADi Function: engine="auto" picks C for it)."""
     T = n * H
     print(f"== D^a y = -y, alpha={ALPHA}, h={H}, N={n} (T={T:g}), pece")
-    solve(lambda t, y: -y, [1.0], ALPHA, 0.1, H, history="soe")  # warm-up
+    fc = _relax_casadi()
+    runs = {
+        "fft": (lambda t, y: -y, "fft", "python"),
+        "soe/python": (lambda t, y: -y, "soe", "python"),
+        "soe/c": (fc, "soe", "c"),
+    }
+    solve(fc, [1.0], ALPHA, 0.1, H, history="soe", engine="c")  # warm-up (compiles once)
     idx = np.unique(np.linspace(0, n, 2000).astype(int))
     exact = ml(idx * H)
     res = {}
-    best = {"fft": np.inf, "soe": np.inf}
+    best = dict.fromkeys(runs, np.inf)
     for _ in range(3):  # interleaved best of 3: the step loop is sensitive to machine load
-        for hist in ("fft", "soe"):
+        for key, (f, hist, engine) in runs.items():
             t, s = timed(
-                lambda hist=hist: solve(
-                    lambda t, y: -y, [1.0], ALPHA, T, H, history=hist, soe_tol=tol
+                lambda f=f, hist=hist, engine=engine: solve(
+                    f, [1.0], ALPHA, T, H, history=hist, soe_tol=tol, engine=engine
                 )
             )
-            best[hist] = min(best[hist], t)
-            res[hist] = (best[hist], float(np.abs(s.y[idx, 0] - exact).max()), s)
-    for hist in ("fft", "soe"):
-        t, err, _ = res[hist]
-        print(f"{hist:4s} {t:8.3f} s  {t / n * 1e6:6.2f} us/step  max |y - E_a(-t^a)| = {err:.3e}")
-    st = res["soe"][2].stats
-    gap = float(np.abs(res["soe"][2].y - res["fft"][2].y).max())
+            best[key] = min(best[key], t)
+            res[key] = (best[key], float(np.abs(s.y[idx, 0] - exact).max()), s)
+    for key in runs:
+        t, err, _ = res[key]
+        print(f"{key:10s} {t:8.3f} s  {t / n * 1e6:6.2f} us/step  max |y - E_a(-t^a)| = {err:.3e}")
+    st = res["soe/c"][2].stats
+    gap = float(np.abs(res["soe/c"][2].y - res["fft"][2].y).max())
+    loops = float(np.abs(res["soe/c"][2].y - res["soe/python"][2].y).max())
     print(
         f"soe: K={st['soe_modes']} modes, kernel bound {st['soe_kernel_bound']:.2e} "
         f"(soe_tol={tol:g}), lag-sum bound {st['history_error_bound']:.2e}, "
-        f"max |soe - fft| = {gap:.2e}"
+        f"max |soe - fft| = {gap:.2e}, max |c loop - python loop| = {loops:.2e}"
     )
-    ok = res["soe"][1] <= res["fft"][1] + tol
+    ok = all(res[k][1] <= res["fft"][1] + tol for k in ("soe/c", "soe/python"))
     print(
-        f"soe error <= fft error + soe_tol: {ok}   speed ratio fft/soe = "
-        f"x{res['fft'][0] / res['soe'][0]:.2f}"
+        f"soe error <= fft error + soe_tol: {ok}   speed ratio fft/soe: "
+        f"x{res['fft'][0] / res['soe/c'][0]:.2f} with the compiled loop (target >= 3), "
+        f"x{res['fft'][0] / res['soe/python'][0]:.2f} with both in the Python loop"
     )
 
 
@@ -156,17 +178,22 @@ def bench_loop(t_end: float) -> None:
 
     sc = fodesign.load_scenario("repaired")
     print(f"== closed loop {sc.name}: {sc.n_followers} followers, T={t_end:g} s, h={H:g}, pece")
-    fodesign.simulate(sc, t_end=0.01, history="soe")  # warm-up (builds, caches)
+    fodesign.simulate(sc, t_end=0.01, history="soe")  # warm-up (builds, compiles once)
     every = max(1, int(round(t_end / H / 1000)))
-    runs = {h: fodesign.simulate(sc, t_end=t_end, history=h, save_every=every)
-            for h in ("soe", "fft")}  # fmt: skip
-    a, b = runs["soe"], runs["fft"]
-    assert np.array_equal(a.t, b.t)
+    kinds = {"soe/c": ("soe", "c"), "soe/python": ("soe", "python"), "fft": ("fft", "python")}
+    runs = {k: fodesign.simulate(sc, t_end=t_end, history=h, save_every=every, engine=e)
+            for k, (h, e) in kinds.items()}  # fmt: skip
+    a, b = runs["soe/c"], runs["fft"]
+    assert np.array_equal(a.t, b.t) and a.options["solver_stats"]["engine"] == "c"
     rel = float(np.abs(a.y - b.y).max() / np.abs(b.y).max())
+    loops = float(np.abs(a.y - runs["soe/python"].y).max() / np.abs(b.y).max())
     st = a.options["solver_stats"]
-    print(f"soe {a.wall_time:6.2f} s (K={st['soe_modes']})   fft {b.wall_time:6.2f} s   "
-          f"ratio x{b.wall_time / a.wall_time:.2f}   max|soe-fft|/max|y| = {rel:.2e} "
-          f"(targets: soe <= 2 s, <= 1e-6)")  # fmt: skip
+    walls = "   ".join(f"{k} {r.wall_time:6.2f} s" for k, r in runs.items())
+    print(f"{walls}   (K={st['soe_modes']})")
+    print(
+        f"fft/soe(c) x{b.wall_time / a.wall_time:.2f}   max|soe-fft|/max|y| = {rel:.2e}   "
+        f"max|c loop - python loop|/max|y| = {loops:.1e}   (targets: soe <= 2 s, <= 1e-6)"
+    )
 
 
 class _Split:
@@ -203,7 +230,7 @@ class _Split:
         sh.SoeHistory.push = self.timed("history", saved[1])
         delays.Aux.__call__ = self.timed("aux", saved[2])
         try:
-            return simulate(sc, **kw)
+            return simulate(sc, engine="python", **kw)  # the timers sit in the Python loop
         finally:
             driver.solve = real_solve
             sh.SoeHistory.lags, sh.SoeHistory.push, delays.Aux.__call__ = saved
@@ -287,9 +314,41 @@ def bench_big(q: int, t_ends: list[float]) -> None:
               f"simulator's own estimate: {est.describe()}")  # fmt: skip
 
 
+def _compiled_child(q: int, t_end: float) -> None:
+    from fodesign.scenario.synthetic import scaled_scenario
+    from fodesign.simulation import simulate
+
+    sc = scaled_scenario(q, seed=q, base="repaired")
+    kw = dict(t_end=t_end, history="soe", save_every=100)
+    first = simulate(sc, engine="c", **kw).wall_time  # generates and compiles (empty cache)
+    again = simulate(sc, engine="c", **kw).wall_time
+    py = simulate(sc, engine="python", **kw).wall_time
+    print(json.dumps({"first": first, "c": again, "python": py}))
+
+
+def bench_compiled(q: int, t_end: float) -> None:
+    """What engine="c" costs and gains on a large network (why auto stops at 2048 states)."""
+    import tempfile
+
+    print(f"== compiled loop at Q={q} followers, T={t_end:g} s (fresh cache, fresh process)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, FODESIGN_CACHE_DIR=cache)
+        out = subprocess.run([sys.executable, __file__, "--compiled-child", str(q), str(t_end)],
+                             capture_output=True, text=True, check=True, env=env)  # fmt: skip
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    print(
+        f"compile + first run {r['first']:.1f} s (so ~{r['first'] - r['c']:.0f} s of "
+        f"compilation); compiled loop {r['c']:.2f} s, Python loop {r['python']:.2f} s: "
+        f"x{r['python'] / r['c']:.2f}"
+    )
+
+
 def main() -> None:
     if len(sys.argv) == 4 and sys.argv[1] == "--child":
         _child(int(sys.argv[2]), int(sys.argv[3]))
+        return
+    if len(sys.argv) == 4 and sys.argv[1] == "--compiled-child":
+        _compiled_child(int(sys.argv[2]), float(sys.argv[3]))
         return
     if len(sys.argv) == 4 and sys.argv[1] == "--big-child":
         _big_child(int(sys.argv[2]), float(sys.argv[3]))
@@ -314,8 +373,17 @@ def main() -> None:
         default=[2.0, 4.0],
         help="horizons of the big run (the paper's: 50)",
     )
+    ap.add_argument(
+        "--compiled-q",
+        type=int,
+        default=0,
+        help="only: compile time and speed-up of engine='c' at this many followers",
+    )
     args = ap.parse_args()
     print(f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
+    if args.compiled_q:
+        bench_compiled(args.compiled_q, 0.5)
+        return
     if args.network:
         bench_loop(args.loop_t)
         bench_per_step(args.sizes, args.steps)

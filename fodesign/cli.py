@@ -168,7 +168,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     controller = _compiled_controllers(scenario) if args.controller == "c" else args.controller
     traj = simulate(scenario, controller=controller, faults=not args.no_faults,
                     t_end=t_end, step=step, method=args.method, save_every=every,
-                    history=args.history, soe_tol=args.soe_tol,
+                    history=args.history, soe_tol=args.soe_tol, engine=args.engine,
                     memory_limit=limit, progress=text_progress(t_end=t_end))  # fmt: skip
     traj.save(out / "trajectory.npz")
     if not args.no_plots:
@@ -178,8 +178,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     final = hull_distance(traj.followers[-1], traj.leaders[-1])
     print(
         f"{scenario.name}: {traj.controller} controller, {traj.options['method']}, "
-        f"history {traj.options['history']}, h = {step:g} s, t = {traj.t[-1]:g} of {t_end:g} s, "
-        f"wall {traj.wall_time:.2f} s"
+        f"history {traj.options['history']} ({traj.options['solver_stats']['engine']} loop), "
+        f"h = {step:g} s, t = {traj.t[-1]:g} of {t_end:g} s, wall {traj.wall_time:.2f} s"
     )
     if len(final) <= 12:
         each = "  ".join(f"{nm} {d:.3g}" for nm, d in zip(lay.follower_names, final, strict=True))
@@ -191,7 +191,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     print("final containment error dist(s_i, Co{v_k}):  " + each)
     umax = float(np.nanmax(np.abs(traj.controls))) if traj.controls.size else 0.0
     plots = "" if args.no_plots else f" and plots in {out}"
-    print(f"max |u| = {umax:.3g}; wrote {out / 'trajectory.npz'}{plots}")
+    # u is recomputed on the kept rows only: say so when they are thinned
+    where = "" if every == 1 else f" (on the kept rows, every {every}th step)"
+    print(f"max |u| = {umax:.3g}{where}; wrote {out / 'trajectory.npz'}{plots}")
     if traj.blowup is not None:
         what = traj.blowup.message.removeprefix("blow-up ")  # main() prefixes "blow-up: "
         raise BlowUpError(
@@ -422,7 +424,7 @@ def _add_simulate(sub) -> None:
     r.add_argument("scenario", nargs="?", default="paper", help="built-in name or YAML path")
     r.add_argument("--t-end", type=float, metavar="T", help="final time [s] (scenario's default)")
     r.add_argument("--step", type=float, metavar="H", help="time step [s] (scenario's default)")
-    from fodesign.fde import HISTORIES, METHODS
+    from fodesign.fde import ENGINES, HISTORIES, METHODS
     from fodesign.simulation import CONTROLLERS  # ids only: CasADi is not loaded for this
 
     r.add_argument("--method", choices=list(METHODS), help="solver (scenario's default)")
@@ -436,6 +438,9 @@ def _add_simulate(sub) -> None:
         metavar="TOL",
         help="relative kernel tolerance of --history soe (solver's default 1e-10)",
     )
+    r.add_argument("--engine", choices=list(ENGINES), default="auto",
+                   help="where the solver's time loop runs: auto (default; C for --history soe "
+                   "on a CasADi loop of at most 2048 states), python, or c")  # fmt: skip
     r.add_argument("--controller", choices=[*CONTROLLERS.names(), "c"], default="symbolic",
                    help="a registered controller (" + ", ".join(
                        f"{e.id}: {e.display}" for e in CONTROLLERS.entries())

@@ -92,6 +92,51 @@ def rmse(
     return float(np.sqrt(np.trapezoid(sq, tt) / (tt[-1] - tt[0])))
 
 
+class RmseStream:
+    """:func:`rmse` of a record that arrives in consecutive blocks (``add(t, err)``), without
+    keeping it: the same trapezoid sum, carried across blocks by the last sample.
+
+    ``value()`` equals ``rmse(t, err, after=after, until=until)`` of the concatenated record to
+    rounding (tests/metrics check it); blocks must come in time order.
+    """
+
+    def __init__(self, *, after: float = 0.0, until: float | None = None) -> None:
+        self.after, self.until = float(after), until
+        self.area = 0.0
+        self.first: float | None = None  # (t, mean err^2) of the first sample in the window
+        self.last: tuple[float, float] | None = None
+        self.t_end: float | None = None
+
+    def add(self, t: np.ndarray, err: np.ndarray) -> None:
+        t = np.asarray(t, dtype=float)
+        if not t.size:
+            return
+        self.t_end = float(t[-1])
+        e = np.asarray(err, dtype=float).reshape(len(t), -1)
+        stop = np.inf if self.until is None else self.until
+        mask = (t >= self.after) & (t <= stop)
+        if not mask.any():
+            return
+        tt, sq = t[mask], np.mean(e[mask] ** 2, axis=1)
+        if self.last is not None:  # the interval from the previous block's last sample
+            tt, sq = np.concatenate([[self.last[0]], tt]), np.concatenate([[self.last[1]], sq])
+        elif self.first is None:
+            self.first = (float(tt[0]), float(sq[0]))
+        if tt.size > 1:
+            self.area += float(np.trapezoid(sq, tt))
+        self.last = (float(tt[-1]), float(sq[-1]))
+
+    def value(self) -> float:
+        """The RMSE so far (``ValueError`` naming ``after`` when no sample is in the window)."""
+        if self.first is None or self.last is None:
+            end = "no samples" if self.t_end is None else f"{self.t_end:g}"
+            raise ValueError(f"after: expected a time <= {end}, got {self.after:g}")
+        span = self.last[0] - self.first[0]
+        if span <= 0:
+            return float(np.sqrt(self.first[1]))
+        return float(np.sqrt(self.area / span))
+
+
 def settling_time(t: np.ndarray, err: np.ndarray, band: float, *, start: float = 0.0) -> float:
     """Time from ``start`` after which ``|err|`` stays within ``band`` to the end of the record.
 

@@ -5,12 +5,14 @@ on a uniform grid with the explicit ABM predictor–corrector (``"pece"``) or th
 product trapezoid (``"trapezoid"``); the memory sums go through a blocked FFT of the full
 history (:mod:`.history`, ``"fft"``) or short-memory sum-of-exponentials recurrences with a
 certified error bound (:mod:`.soe_history`, ``"soe"``; the kernel in :mod:`.soe`), chosen by
-``history=`` (:data:`HISTORIES`, or ``"auto"`` by a memory budget).  Knows nothing about agents
-or scenarios.
+``history=`` (:data:`HISTORIES`, or ``"auto"`` by a memory budget); with ``"soe"`` the time
+loop itself runs compiled when f is a CasADi Function (``engine=``, :data:`ENGINES`).
+Knows nothing about agents or scenarios.
 """
 
 from .base import HISTORIES, METHODS, WINDOW_POLICIES, BlowUp, Method, Solution, register
 from .exceptions import DelayError, FdeInputError, WindowError
+from .inputs import ENGINES
 from .solve import solve
 
 __all__ = [
@@ -19,6 +21,7 @@ __all__ = [
     "WINDOW_POLICIES",
     "BlowUp",
     "DelayError",
+    "ENGINES",
     "FdeInputError",
     "Method",
     "Solution",

@@ -17,6 +17,9 @@ from .base import HISTORIES, METHODS, WINDOW_POLICIES
 from .exceptions import FdeInputError
 from .soe import TOL_MAX, TOL_MIN
 
+#: ``engine`` of :func:`fodesign.fde.solve`: where the time loop runs.
+ENGINES = ("auto", "python", "c")
+
 
 def positive(name: str, value: Any, *, allow_inf: bool = False) -> float:
     """``value`` as a float > 0 (finite unless ``allow_inf``)."""
@@ -90,6 +93,7 @@ class Options:
     memory_budget: float
     save_every: int
     window_policy: str
+    engine: str = "auto"
 
 
 def _count(name: str, value: Any) -> int:
@@ -112,6 +116,7 @@ def check_options(
     window_policy: Any,
     window: Callable | None,
     g: Callable | None,
+    engine: Any = "auto",
 ) -> Options:
     """Check the options of :func:`fodesign.fde.solve` (``window`` and ``g`` come together)."""
     t_end = positive("t_end", t_end)
@@ -136,6 +141,8 @@ def check_options(
         raise FdeInputError(
             "window_policy", f"expected one of {list(WINDOW_POLICIES)}, got {window_policy!r}"
         )
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise FdeInputError("engine", f"expected one of {list(ENGINES)}, got {engine!r}")
     if window is not None and g is None:
         raise FdeInputError("g", "expected a callable g(y) since window is given, got None")
     if window is None and g is not None:
@@ -151,4 +158,5 @@ def check_options(
         memory_budget,
         save_every,
         window_policy,
+        engine,
     )

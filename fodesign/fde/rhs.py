@@ -85,13 +85,17 @@ def delayed_rhs(
     window_policy: str,
     out: Output,
     stats: dict[str, Any],
+    ring: bool = False,
 ) -> Rhs:
-    """f(t, y, y_delayed, z) with the delay terms from an :class:`~.delays.Aux`."""
+    """f(t, y, y_delayed, z) with the delay terms from an :class:`~.delays.Aux`.
+
+    ``ring``: ring buffers even when every step is kept (the compiled loop's layout).
+    """
     dim = y0a.size
     gfun = None if g is None else counted_g(g, dim, stats)
     # the full output doubles as the delay buffer; else ring buffers (memory free of N)
     aux = Aux(
-        Y=out.Y if out.full else None,
+        Y=out.Y if out.full and not ring else None,
         n_rows=N + 1,
         y0=y0a,
         h=h,
@@ -131,6 +135,7 @@ def make_rhs(
     window_policy: str,
     out: Output,
     stats: dict[str, Any],
+    ring: bool = False,
 ) -> Rhs:
     """:func:`plain_rhs` without delay and window, else :func:`delayed_rhs`."""
     if delay is None and window is None:
@@ -147,4 +152,5 @@ def make_rhs(
         window_policy=window_policy,
         out=out,
         stats=stats,
+        ring=ring,
     )

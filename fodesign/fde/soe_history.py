@@ -113,14 +113,21 @@ class SoeHistory:
             W[p, :, K + 2 * B] = 1.0  # y0
         return W
 
-    def lags(self, m: int) -> np.ndarray:
-        p = m % (2 * self.B)
-        b, r = divmod(m, START_BLOCK)
+    def start_block(self, m: int) -> list[np.ndarray]:
+        """f_0's start weights, one array per order, for the ``START_BLOCK`` steps holding m."""
+        b = m // START_BLOCK
         if b != self._sblock:
             self._sblock = b
             self.starts = [
                 _start_weights(a, self.h, b * START_BLOCK, START_BLOCK) for a in self.orders
             ]
+        return self.starts
+
+    def lags(self, m: int) -> np.ndarray:
+        p = m % (2 * self.B)
+        r = m % START_BLOCK
+        if m // START_BLOCK != self._sblock:
+            self.start_block(m)
         if self.single:
             W = self._W0[p]
             W[1, self._col] = self.starts[0][r]

@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from . import compiled_build as _build
+from . import compiled_loop as _compiled
 from . import history as _history  # noqa: F401  (registers "fft", "naive")
 from . import pece as _pece  # noqa: F401  (registers "pece")
 from . import soe_history as _soe_history  # noqa: F401  (registers "soe")
@@ -28,12 +30,16 @@ from .base import (
 from .exceptions import FdeInputError
 from .inputs import Options, check_callables, check_options, check_state
 from .inputs import steps as _steps  # benchmarks/bench_simulate.py imports it from here
-from .output import Output
+from .output import OBSERVE_BLOCK, Output
 from .rhs import make_rhs
 from .weights import kernels as _kernels
 
 MEMORY_BUDGET = 1 << 30  # bytes the full history may take before "auto" picks "soe"
 SOE_TOL = 1e-10  # relative kernel tolerance: far below the methods' errors at usual h
+#: Largest system "auto" compiles: beyond, the Python loop's per-step overhead (~50 us) is a
+#: small share of the history's O(K dim) work, and compiling a large network takes minutes
+#: (a 200-follower network, 8 200 states: 100 s of gcc for a 1.15x faster loop).
+AUTO_C_MAX_DIM = 2048
 
 
 def solve(
@@ -56,6 +62,8 @@ def solve(
     save_every: int = 1,
     window_policy: str = "error",
     progress: Callable[[float], Any] | None = None,
+    engine: str = "auto",
+    observe: Callable[[np.ndarray, np.ndarray], Any] | None = None,
 ) -> Solution:
     r"""Solve the Caputo system D^α y = f(t, y(t), y(t − d(t)), ∫_{t−τ(t)}^{t} g(y(r)) dr).
 
@@ -129,12 +137,28 @@ def solve(
         component, ``"abs"`` uses |τ|, ``"clip"`` uses max(τ, 0); ``stats`` counts the uses.
     progress
         Called as ``progress(fraction)`` about every 1% of the steps and at the end.
+    engine
+        Where the time loop runs: ``"python"``; ``"c"``, a compiled loop
+        (:mod:`fodesign.fde.compiled_loop`: ``pece`` with ``history="soe"`` only, and ``f``, and
+        ``g`` if given, CasADi Functions -- or callables carrying one as ``casadi_function``;
+        generated, compiled and cached once per formulation, see :mod:`.compiled_build`);
+        ``"auto"`` (default): ``"c"`` when those hold, the system has at most
+        ``AUTO_C_MAX_DIM`` (2048) states and a C compiler works, else ``"python"``.
+        ``stats['engine']`` is the one used, ``stats['engine_reason']`` why ``"auto"`` ran
+        Python.  Both give the same values to rounding (the lag sums add in
+        another order).
+    observe
+        ``observe(t, Y)`` is handed every accepted step (t_m, y_m), m = 0, 1, ... in order,
+        in blocks of at most ``OBSERVE_BLOCK`` rows (``Y`` (k, dim) is reused after the call),
+        whatever ``save_every`` keeps: a metric on the full grid in bounded memory.  Its time
+        is ``stats['observe_seconds']``.
 
     Returns
     -------
     Solution
     """
-    check_callables(f, delay=delay, window=window, g=g, jac=jac, progress=progress)
+    check_callables(f, delay=delay, window=window, g=g, jac=jac, progress=progress,
+                    observe=observe)  # fmt: skip
     y0a, al = check_state(y0, alpha)
     opts = check_options(
         t_end=t_end,
@@ -149,13 +173,15 @@ def solve(
         window_policy=window_policy,
         window=window,
         g=g,
+        engine=engine,
     )
     h, dim = opts.h, y0a.size
     N = _steps(opts.t_end, h)
     meth = METHODS[opts.method]
     runs, orders = _order_runs(al)
     stats = _new_stats(opts, N, dim, len(orders))
-    out = Output(N, y0a, opts.save_every)
+    lib = _compiled_loop(opts, f, g, dim, delay is not None or window is not None, stats)
+    out = Output(N, y0a, opts.save_every, h, observe)
     fe, f4, jac4, aux, commit, f0 = make_rhs(
         f,
         y0a,
@@ -168,6 +194,7 @@ def solve(
         window_policy=opts.window_policy,
         out=out,
         stats=stats,
+        ring=lib is not None,
     )
     stats["f_evals"] += 1
     if not np.all(np.isfinite(f0)):
@@ -188,9 +215,11 @@ def solve(
         stats=stats,
         delay_is_y=delay is None and window is not None,
     )
-    step = meth.make_stepper(ctx)
-
-    blow = _run(step, fe, hist, out, N, h, opts.bound, progress, stats)
+    if lib is not None:
+        blow = _compiled.run(lib, hist, aux, out, N, h, opts.bound, progress, stats,
+                             a0=ctx.a0, correctors=opts.correctors)  # fmt: skip
+    else:
+        blow = _run(meth.make_stepper(ctx), fe, hist, out, N, h, opts.bound, progress, stats)
     return _solution(meth, al, blow, hist, out, N, h, stats)
 
 
@@ -207,6 +236,8 @@ def _solution(
     """The steps up to a blow-up (or all of them) and the statistics, as a :class:`Solution`."""
     n_good = N + 1 if blow is None else int(round(blow.t / h))
     stats["steps"] = n_good - 1
+    out.flush(n_good - 1)  # the rows the loops have not handed to observe yet
+    stats["observe_seconds"] = out.observe_seconds
     hist.finish(stats)
     t, y = out.result(n_good, h)
     return Solution(
@@ -217,6 +248,38 @@ def _solution(
         stats=stats,
         blowup=blow,
     )
+
+
+def _compiled_loop(opts: Options, f, g, dim: int, delayed: bool, stats: dict[str, Any]):
+    """The compiled loop's library when ``opts.engine`` asks for it and it applies, else None
+    (``stats['engine']``, and under ``"auto"`` ``stats['engine_reason']``)."""
+    stats["engine"] = "python"
+    if opts.engine == "python":
+        return None
+    required = opts.engine == "c"
+    reason = None
+    if opts.method != "pece":
+        reason = f"method {opts.method!r} (the compiled loop is pece only)"
+    elif stats["history"] != "soe":
+        reason = f"history {stats['history']!r} (the compiled loop is soe only)"
+    if reason is not None:
+        if required:
+            raise FdeInputError("engine", f"expected method 'pece' and history 'soe' for 'c', "
+                                f"got {reason.split(' (')[0]}")  # fmt: skip
+        stats["engine_reason"] = reason
+        return None
+    if not required and dim > AUTO_C_MAX_DIM:
+        stats["engine_reason"] = (
+            f"{dim} states > {AUTO_C_MAX_DIM}: the step is bound by the O(K dim) lag sums, "
+            "which numpy's BLAS does as fast (engine='c' compiles it anyway)"
+        )
+        return None
+    lib = _build.compiled_loop_or_reason(f, g, dim, delayed=delayed, required=required)
+    if isinstance(lib, str):
+        stats["engine_reason"] = lib
+        return None
+    stats["engine"] = "c"
+    return lib
 
 
 def _new_stats(opts: Options, N: int, dim: int, n_orders: int) -> dict[str, Any]:
@@ -274,6 +337,9 @@ def _run(step, fe, hist, out: Output, N, h, bound, progress, stats) -> BlowUp | 
     else:
         pstep = next_p = N + 2
     n_final = 0
+    next_o = (
+        OBSERVE_BLOCK - 1 if out.observe is not None else N + 2
+    )  # the buffer holds rows obs_next .. next_o
     try:
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             for m in range(1, N + 1):
@@ -298,6 +364,9 @@ def _run(step, fe, hist, out: Output, N, h, bound, progress, stats) -> BlowUp | 
                     n_final += 1
                 store(m, y)
                 push(m, fy)
+                if m >= next_o:
+                    out.flush(m)
+                    next_o = m + OBSERVE_BLOCK
                 if m >= next_p:
                     progress(m / N)
                     next_p += pstep

@@ -9,7 +9,8 @@ Section 6 claims "average computation time per update was < 1 ms in MATLAB" and 
   upper bound on the C time), else the symbolic CasADi Function (buffered call);
 - :func:`runtime_scaling` simulates synthetic networks
   (:func:`fodesign.scenario.synthetic.scaled_scenario`) of Q = 5 ... 1000 followers with the
-  short-memory history (``history="soe"``, memory O(K) per state, independent of the steps),
+  short-memory history (``history="soe"``, memory O(K) per state, independent of the steps)
+  in the Python time loop for every size (``engine="python"``: the same loop at every Q),
   fits the solver's measured wall time linearly in the number of followers, and measures the
   containment quality of each run: the RMSE of the containment error (eqs. (11)-(12)) on the
   full solver grid (every step; no plotting stride) after the transient
@@ -46,6 +47,11 @@ TAIL_FRACTION = 0.2
 #: A size is timed again (``repeats``) only while its runs are this short (s): cheap runs are
 #: the noisy ones, and repeating Q = 1000 would double the sweep.
 REPEAT_BELOW = 1.0
+#: Rows each sweep run keeps (``save_every`` from it); the RMSE itself is taken on every step
+#: as the solver hands them over (``simulate(observe=...)``), so memory does not grow with T.
+SCALING_ROWS = 1000
+#: Longest estimated sweep ``--scaling-horizon`` may ask for [s].
+MAX_SWEEP_SECONDS = 24 * 3600.0
 #: Cost of a run besides the solver (:func:`sweep_seconds`), measured on synthetic ``repaired``
 #: networks (40 states per follower) of 200, 500 and 1000 followers on the shared 2-core
 #: machine (load 1-4): generating and building it, ~0.5 s + 3.75e-5 s per state;
@@ -218,7 +224,9 @@ def sweep_seconds(
     simulator's own estimate of the solver (:func:`fodesign.simulation.resources.estimate_run`,
     ``history="soe"``, every step kept) plus the measured rest, ``BUILD_SECONDS +
     BUILD_SECONDS_PER_STATE S + (N + 1) (POST_SECONDS_PER_ROW_STATE S +
-    POST_SECONDS_PER_ROW_PAIR Q^2)`` (build, then the post-processing of every kept row).
+    POST_SECONDS_PER_ROW_PAIR Q^2)`` (build, then the post-processing, measured when every
+    row was kept; now only the containment error is computed on every row, so this is an
+    upper bound).
     """
     from fodesign.simulation.resources import estimate_run
 
@@ -257,29 +265,37 @@ def scaling_horizon(
     return horizon, rule
 
 
+def scaling_every(t_end: float, step: float) -> int:
+    """``save_every`` of a sweep run: about :data:`SCALING_ROWS` kept rows."""
+    return max(1, math.ceil(math.ceil(t_end / step) / SCALING_ROWS))
+
+
 def check_scaling_horizon(
     base: str | Path, sizes: Sequence[int], t_end: float, *, limit: float | None = None,
     seed: int = 0,
 ) -> None:  # fmt: skip
     """Refuse (``ScenarioError`` on ``--scaling-horizon``) a horizon whose largest network
-    would not fit ``limit`` bytes (default: half the machine's memory): the quality measure
-    keeps every step (the full grid), so the saved rows grow with the horizon even though the
-    ``soe`` history does not."""
+    would not fit ``limit`` bytes (default: half the machine's memory) with its
+    :func:`scaling_every` rows, or whose sweep is estimated (:func:`sweep_seconds`) to take
+    more than :data:`MAX_SWEEP_SECONDS`."""
     from fodesign.simulation.resources import default_memory_limit, estimate_run, format_bytes
 
     lim = default_memory_limit() if limit is None else float(limit)
     s0, per, h = _states(base, seed)
     q = max(sizes)
     states = int(round(s0 + per * q))
-    est = estimate_run(t_end, h, states, history="soe", save_every=1)
+    est = estimate_run(t_end, h, states, history="soe", save_every=scaling_every(t_end, h))
     if est.bytes > lim:
-        one = estimate_run(1.0, h, states, history="soe", save_every=1).bytes
-        two = estimate_run(2.0, h, states, history="soe", save_every=1).bytes
-        most = 1.0 + (lim - one) / max(two - one, 1.0)
         raise ScenarioError("--scaling-horizon", (
-            f"expected at most ~{max(most, 0.0):.3g} s: Q = {q} followers ({states} states) keep "
-            f"every step for the full-grid RMSE, {format_bytes(est.bytes)} at {t_end:g} s, more "
-            f"than {format_bytes(lim)}"))  # fmt: skip
+            f"expected a shorter horizon: Q = {q} followers ({states} states) need "
+            f"{format_bytes(est.bytes)} at {t_end:g} s, more than {format_bytes(lim)}",
+        ))  # fmt: skip
+    secs = sweep_seconds(t_end, sizes, states0=s0, per_follower=per, step=h)
+    if secs > MAX_SWEEP_SECONDS:
+        most = MAX_SWEEP_SECONDS / secs * t_end
+        raise ScenarioError("--scaling-horizon", (
+            f"expected at most ~{most:.3g} s: the sweep over Q = {min(sizes)}..{q} is estimated "
+            f"at {secs / 3600:.3g} h, more than {MAX_SWEEP_SECONDS / 3600:g} h"))  # fmt: skip
 
 
 def runtime_scaling(
@@ -297,9 +313,10 @@ def runtime_scaling(
 
     A size is simulated again, up to ``repeats`` times, while its runs take less than
     :data:`REPEAT_BELOW` solver seconds, and the smallest wall time kept (the machine is shared:
-    the minimum is the least disturbed measurement). Every run keeps every step
-    (``save_every=1``): the RMSE (:func:`fodesign.metrics.rmse`) of the containment error is
-    taken on the full solver grid over :func:`quality_window`.
+    the minimum is the least disturbed measurement). The first run hands over the containment
+    error of every solver step (``simulate(observe=...)``), whose RMSE
+    (:func:`fodesign.metrics.rmse`, streamed) is taken on the full grid over
+    :func:`quality_window`, while the run keeps about :data:`SCALING_ROWS` rows.
 
     Returns
     -------
@@ -331,24 +348,37 @@ def runtime_scaling(
 
 
 def _time_size(sc: Scenario, t_end: float, start: float, repeats: int) -> dict:
-    """Best solver wall time of ``sc`` over its runs, and the quality of the first run."""
-    from fodesign.metrics import rmse
-    from fodesign.simulation import simulate
+    """Best solver wall time of ``sc`` over its runs, and the quality of the first run: the
+    RMSE of every solver step, streamed (:class:`fodesign.metrics.RmseStream`) while only
+    :func:`scaling_every` rows are kept."""
+    from fodesign.metrics import RmseStream
+    from fodesign.simulation import containment_rows, simulate
+    from fodesign.symbolic.network import layout_of
 
+    lay = layout_of(sc)
+    every = scaling_every(t_end, sc.simulation.step)
     out = {"wall": math.inf, "build": math.inf, "agents": sc.n_followers + sc.n_leaders}
     for k in range(max(1, int(repeats))):
+        stream, seen = RmseStream(after=start), [0]
+
+        def observe(t, Y, stream=stream, seen=seen):
+            stream.add(t, containment_rows(lay, Y))
+            seen[0] += len(t)
+
         t0 = time.perf_counter()
-        tr = simulate(sc, t_end=t_end, history="soe", save_every=1)
+        # one loop for every size: auto would compile the small networks' loop to C (3-5x
+        # cheaper per step) and not the large ones', which would bend the fit
+        tr = simulate(sc, t_end=t_end, history="soe", save_every=every, engine="python",
+                      observe=observe if k == 0 else None)  # fmt: skip
         if k == 0:  # the trajectory is the same every time: its quality once, on every step
             out["done"] = tr.blowup is None
-            out["grid"] = len(tr.t)
+            out["grid"] = seen[0]
             out["modes"] = tr.options["solver_stats"].get("soe_modes")
-            out["rmse"] = (rmse(tr.t, tr.containment_error, after=start) if out["done"]
-                           else None)  # fmt: skip
+            out["rmse"] = stream.value() if out["done"] else None
         total = time.perf_counter() - t0
         out["wall"] = min(out["wall"], float(tr.wall_time))
         out["build"] = min(out["build"], float(total - tr.wall_time))
-        del tr  # before the next run: a large network's rows are hundreds of MB
+        del tr
         if out["wall"] >= REPEAT_BELOW:
             break
     return out

@@ -116,6 +116,7 @@ def vector_function(fn: ca.Function) -> Callable:
         return out.copy()
 
     value.buffered = call  # type: ignore[attr-defined]  (the buffers must outlive the trigger)
+    value.casadi_function = fn  # type: ignore[attr-defined]  (the solver's compiled loop)
     return value
 
 

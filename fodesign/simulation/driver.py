@@ -35,6 +35,7 @@ from threadpoolctl import threadpool_limits
 
 from fodesign.errors import ScenarioError
 from fodesign.fde import (
+    ENGINES,
     HISTORIES,
     METHODS,
     WINDOW_POLICIES,
@@ -47,7 +48,7 @@ from fodesign.fde.soe import TOL_MAX as SOE_TOL_MAX
 from fodesign.fde.soe import TOL_MIN as SOE_TOL_MIN
 from fodesign.options import choice, integer, number, positive
 from fodesign.scenario.model import Scenario
-from fodesign.simulation.controllers import build_loop, resolve_controller
+from fodesign.simulation.controllers import Callables, build_loop, resolve_controller
 from fodesign.simulation.diagnosis import blowup_record
 from fodesign.simulation.resources import (
     ANNOUNCE_AFTER,
@@ -84,6 +85,8 @@ def simulate(
     save_every: int = 1,
     memory_limit: float | None = None,
     progress: Callable[[float], Any] | None = None,
+    engine: str = "auto",
+    observe: Callable[[np.ndarray, np.ndarray], Any] | None = None,
 ) -> Trajectory:
     """Simulate the closed loop of ``scenario`` (eqs. (4)-(9), (13), (15)-(17)).
 
@@ -120,6 +123,18 @@ def simulate(
     progress : callable, optional
         ``progress(fraction)`` about every 1% of the steps (e.g. :func:`text_progress`); if it
         has a ``note(text)`` method, the estimate of a run longer than ~10 s is given to it.
+    engine : str
+        Where the solver's time loop runs (:func:`fodesign.fde.solve`): ``"auto"`` (default)
+        compiles it to C for ``history="soe"`` with ``pece`` when the loop's right-hand side
+        is a CasADi Function (the symbolic controller and the baselines; cached per
+        formulation), ``"python"``, or ``"c"`` (refused when it does not apply).
+        ``trajectory.options["solver_stats"]["engine"]`` says which ran.
+    observe : callable, optional
+        ``observe(t, Y)`` gets every solver step in order, in blocks (``Y`` (k, size): rows
+        of the network layout, reused after the call), whatever ``save_every`` keeps -- a
+        metric on the full grid without keeping every row (e.g. with
+        :func:`containment_rows` and :class:`fodesign.metrics.RmseStream`). Its time is not
+        part of ``wall_time``.
 
     Returns
     -------
@@ -144,9 +159,11 @@ def simulate(
     if memory_limit is None:
         memory_limit = getattr(sim, "memory_limit", None) or default_memory_limit()
     limit = positive(memory_limit, "memory_limit")
+    engine = choice(engine, "engine", ENGINES)
     name, what = resolve_controller(controller, scenario)
     _check_constant_delays(scenario)
-    opt["history"] = _check_size(scenario, opt, limit, progress)  # before building anything
+    compiled = _compiled_likely(what, scenario, opt, engine)
+    opt["history"] = _check_size(scenario, opt, limit, progress, compiled)  # before building
     # with soe the solver keeps only the saved rows (memory O(1) in the steps); else it keeps
     # every step (the delay buffer, the blow-up diagnosis) and the trajectory is thinned here
     solver_every = opt["save_every"] if opt["history"] == "soe" else 1
@@ -163,15 +180,18 @@ def simulate(
                 window=loop.window, g=loop.g, method=opt["method"],
                 correctors=opt["correctors"], jac=loop.jac, bound=sim.blowup_bound,
                 window_policy=opt["window_policy"], progress=progress,
-                history=opt["history"], save_every=solver_every, **tol,
+                history=opt["history"], save_every=solver_every, engine=engine,
+                observe=observe, **tol,
             )  # fmt: skip
         except (DelayError, WindowError) as exc:
             raise _scenario_error(exc, scenario) from None
         except FdeInputError as exc:
+            if exc.field == "engine":
+                raise ScenarioError("engine", exc.message) from None
             if exc.field != "f":
                 raise
             raise _start_error(loop) from None
-        wall = time.perf_counter() - t0
+        wall = time.perf_counter() - t0 - sol.stats.get("observe_seconds", 0.0)
     options["solver_stats"] = {k: v for k, v in sol.stats.items()
                                if isinstance(v, int | float | str)}  # fmt: skip
     options["solver_save_every"] = solver_every
@@ -207,7 +227,20 @@ def _soe_tol(value) -> float | None:
     return number(value, "soe_tol", lo=SOE_TOL_MIN, hi=SOE_TOL_MAX)
 
 
-def _check_size(scenario: Scenario, opt: dict, limit: float, progress) -> str:
+def _compiled_likely(what, scenario: Scenario, opt: dict, engine: str) -> bool:
+    """Whether the solver will run its loop in C (for the time estimate only): a CasADi loop
+    (registered controllers and baselines, a fixed graph) under soe with pece, as
+    :func:`fodesign.fde.solve` decides it (a missing compiler is not foreseen)."""
+    from fodesign.fde.solve import AUTO_C_MAX_DIM
+
+    if engine == "python" or opt["history"] not in ("soe", "auto") or opt["method"] != "pece":
+        return False
+    if isinstance(what, Callables) or (scenario.topology and scenario.topology.switches):
+        return False
+    return engine == "c" or layout_of(scenario).size <= AUTO_C_MAX_DIM
+
+
+def _check_size(scenario: Scenario, opt: dict, limit: float, progress, compiled: bool) -> str:
     """Refuse a run too large for ``limit``; announce a long one on the progress stream.
 
     Returns the history of the run (``auto`` resolved by the estimate)."""
@@ -218,7 +251,7 @@ def _check_size(scenario: Scenario, opt: dict, limit: float, progress) -> str:
     def estimate(kind: str):
         return estimate_run(t_end, h, layout_of(scenario).size, evals_per_step=evals,
                             history=kind, soe_tol=opt["soe_tol"], save_every=opt["save_every"],
-                            n_orders=len(orders))  # fmt: skip
+                            n_orders=len(orders), compiled=compiled and kind == "soe")  # fmt: skip
 
     history = resolve_history(opt["history"], limit, estimate)
     est = estimate(history)

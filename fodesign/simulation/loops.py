@@ -148,6 +148,7 @@ def _rhs_call(rhs: Buffered) -> Callable:
         return out.copy()
 
     f.buffered = rhs  # type: ignore[attr-defined]  (the buffers must outlive the trigger)
+    f.casadi_function = rhs.fn  # type: ignore[attr-defined]  (fodesign.fde's compiled loop)
     return f
 
 

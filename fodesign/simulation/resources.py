@@ -69,6 +69,13 @@ SECONDS_PER_EVAL_STATE = 2.2e-7
 #: (benchmarks/bench_scale.py --network); the per-evaluation constants above overstate a
 #: large network's RHS (3.4 ms measured per evaluation at 40 006 states), so the total holds.
 SECONDS_PER_STEP_STATE_MODE = 8.5e-10
+#: The same for the compiled loop (``engine="c"``, :mod:`fodesign.fde.compiled_loop`): per
+#: step, per step-state-mode (lag sums and fold in C) and per evaluation-state (the generated
+#: right-hand side, the stencils prepared per block); from one measurement, repaired (206
+#: states, ~106 history rows per state) over T = 50 s: 1.1 s of solver, 22 us per step.
+C_SECONDS_PER_STEP = 1e-6
+C_SECONDS_PER_STEP_STATE_MODE = 5e-10
+C_SECONDS_PER_EVAL_STATE = 2.5e-8
 #: Printed on the progress stream before a run estimated longer than this.
 ANNOUNCE_AFTER = 10.0
 _UNITS = ("B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB", "ZiB", "YiB")
@@ -113,14 +120,14 @@ class Estimate:
 
 def estimate_run(t_end: float, step: float, states: int, *, evals_per_step: float = 2.0,
                  history: str = "fft", soe_tol: float | None = None, save_every: int = 1,
-                 n_orders: int = 1) -> Estimate:  # fmt: skip
+                 n_orders: int = 1, compiled: bool = False) -> Estimate:  # fmt: skip
     """Estimate of a run of ``ceil(t_end / step)`` steps with ``states`` states.
 
     Pure arithmetic on floats: ``step = 1e-300`` gives an astronomically large estimate, not an
     overflow or an allocation. ``history``: ``fft``/``naive`` keep every row (the measured
     constants above); ``soe`` adds ``HISTORIES["soe"].memory`` (with ``soe_tol``, None: the
     solver's default, and ``n_orders`` distinct fractional orders) to the ``save_every``-th
-    rows the solver keeps.
+    rows the solver keeps; ``compiled``: its time loop runs in C (``soe`` only).
     """
     if history not in HISTORIES:
         raise ValueError(f"history: expected one of {sorted(HISTORIES)}, got {history!r}")
@@ -143,7 +150,14 @@ def estimate_run(t_end: float, step: float, states: int, *, evals_per_step: floa
     # every row kept: the solver also keeps every row's d(t), tau(t) samples (fde.grid.sample)
     full = rows * BYTES_PER_CHUNK_STATE * states if int(save_every) == 1 else 0.0
     need = hist + kept + full + BYTES_PER_STATE_SHORT * states + BYTES_FIXED
-    secs += rows * states * modes * SECONDS_PER_STEP_STATE_MODE
+    if compiled:
+        secs = rows * (
+            C_SECONDS_PER_STEP
+            + states
+            * (modes * C_SECONDS_PER_STEP_STATE_MODE + evals_per_step * C_SECONDS_PER_EVAL_STATE)
+        )
+    else:
+        secs += rows * states * modes * SECONDS_PER_STEP_STATE_MODE
     return Estimate(steps=float(steps), states=int(states), bytes=need, seconds=secs,
                     history="soe")  # fmt: skip
 

@@ -209,13 +209,7 @@ class Trajectory:
     @cached_property
     def containment_error(self) -> np.ndarray:
         """``dist(s_i(t), Co{v_k(t)})`` (eqs. (11)-(12)), shape (T, Q)."""
-        from fodesign.metrics import hull_distance
-
-        lead = self.leaders
-        return np.stack(
-            [hull_distance(self.followers[:, i, :], lead) for i in range(self.layout.n_followers)],
-            axis=1,
-        )
+        return containment_rows(self.layout, self.y)
 
     # -- persistence ---------------------------------------------------------------------------
     def metadata(self) -> dict:
@@ -307,3 +301,15 @@ def load_trajectory(path: str | Path) -> Trajectory:
         observer_error=obs_err, blowup=blow, options=meta["options"],
         wall_time=meta["wall_time"], scenario=scenario, state_names=tuple(meta["state_names"]),
     )  # fmt: skip
+
+
+def containment_rows(layout: Layout, Y: np.ndarray) -> np.ndarray:
+    """``dist(s_i, Co{v_k})`` (eqs. (11)-(12)) of raw solver rows ``Y`` (T, layout.size):
+    shape (T, Q). What :attr:`Trajectory.containment_error` computes on the kept rows, for
+    ``simulate(observe=...)`` on every step."""
+    from fodesign.metrics import hull_distance
+
+    lay = layout
+    fol = Y[:, : lay.leader_offset].reshape(-1, lay.n_followers, lay.n_state)
+    lead = Y[:, lay.leader_offset : lay.observer_offset].reshape(-1, lay.n_leaders, lay.n_state)
+    return np.stack([hull_distance(fol[:, i, :], lead) for i in range(lay.n_followers)], axis=1)

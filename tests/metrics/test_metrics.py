@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize
 
 from fodesign.metrics import (
+    RmseStream,
     chatter_index,
     containment_metrics,
     decay_fit,
@@ -188,3 +189,26 @@ def test_metric_functions_reject_unknown_keywords():
         containment_metrics(t, F, L, bandd=0.05)
     with pytest.raises(TypeError):
         rmse(t, np.exp(-t), start=0.5)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    cuts=st.lists(st.integers(1, 400), min_size=0, max_size=6),
+    after=st.floats(0.0, 3.5),
+    until=st.one_of(st.none(), st.floats(3.6, 5.0)),
+)
+def test_rmse_stream_equals_rmse_of_the_whole_record(cuts, after, until):
+    t = np.linspace(0.0, 4.0, 401)
+    err = np.stack([np.sin(3 * t) + 0.1, np.exp(-t)], axis=1)
+    stream = RmseStream(after=after, until=until)
+    edges = [0, *sorted(set(cuts)), len(t)]
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        stream.add(t[a:b], err[a:b])
+    assert stream.value() == pytest.approx(rmse(t, err, after=after, until=until), rel=1e-12)
+
+
+def test_rmse_stream_without_a_sample_in_the_window_names_after():
+    stream = RmseStream(after=9.0)
+    stream.add(np.linspace(0, 1, 5), np.ones(5))
+    with pytest.raises(ValueError, match="after"):
+        stream.value()

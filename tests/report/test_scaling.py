@@ -56,7 +56,7 @@ def test_a_horizon_too_long_for_the_memory_is_refused_before_any_work(
     out = tmp_path / "nothing"
     rc = main(["report", "--quick", "-q", "--scaling-horizon", "1e6", "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and "--scaling-horizon" in err[0] and "full-grid" in err[0]
+    assert rc == 2 and len(err) == 1 and "--scaling-horizon" in err[0] and "estimated" in err[0]
     assert not out.exists()
 
 

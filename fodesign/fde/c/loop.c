@@ -1,0 +1,309 @@
+/* The time loop of fodesign.fde.solve in C: P(EC)^k E (Diethelm-Ford-Freed predictor-corrector)
+ * with the short-memory history of soe_history.py and the delay terms of delays.py.
+ *
+ * One call runs the steps [m0, m1) of one block; Python prepares a block's tables (cubic
+ * stencils of y(t - d) and of the running integral G, start weights of f_0) and owns every
+ * array; this file only adds the CasADi work vectors, allocated per call.  The right-hand side
+ * f(t, y, y_delayed, z) and the integrand g(y) are CasADi-generated functions whose names come
+ * from the compile line (-DFDE_F=..., -DFDE_G=...).  The operations are those of the Python
+ * loop in the same order (sums left to right, no FMA: -ffp-contract=off), except the lag sums
+ * and the mode fold, which numpy leaves to BLAS.
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef long long fde_int;
+
+int FDE_F(const double **arg, double **res, fde_int *iw, double *w, int mem);
+int FDE_F_WORK(fde_int *sz_arg, fde_int *sz_res, fde_int *sz_iw, fde_int *sz_w);
+#ifdef FDE_G
+int FDE_G(const double **arg, double **res, fde_int *iw, double *w, int mem);
+int FDE_G_WORK(fde_int *sz_arg, fde_int *sz_res, fde_int *sz_iw, fde_int *sz_w);
+#endif
+
+/* Field order mirrors fodesign/fde/compiled_loop.py (_Data). */
+typedef struct fde_data {
+    fde_int dim, K, B, KZ, n_runs, correctors;
+    const fde_int *runs;          /* (n_runs, 3): start, stop, order index */
+    const double *W;              /* (n_orders, 2B, 2, KZ): lag weights per phase m mod 2B */
+    const double *st;             /* (n_orders, st_stride): f_0's start weight, step m0 + r */
+    fde_int st_stride;
+    double *Z;                    /* (KZ, dim): modes H, ring R (2B), y0, f0 */
+    const double *qB;             /* (K): q_l^B */
+    const double *E;              /* (K, B): q_l^(B-1-i) */
+    const double *a0;             /* (dim): corrector weight of f_m */
+    double h, bound;
+    /* discrete delays (nd = 0: none) */
+    fde_int nd, nr;
+    const fde_int *dsel;          /* (nd): delayed components */
+    double *Yr;                   /* (nr, nd): ring, grid row m at m mod nr */
+    const fde_int *dfi;           /* (rows, 4, nd): flat indices into Yr */
+    const double *dw;             /* (rows, 4, nd) */
+    const unsigned char *dearly;  /* (rows, nd): t - d <= 0 */
+    const unsigned char *dzero;   /* (rows, nd): d = 0 */
+    const double *y0d;            /* (nd) */
+    /* distributed delays (nw = 0: none) */
+    fde_int nw;
+    const fde_int *wsel;          /* (nw) */
+    double *Gc, *gv;              /* (nr, nw): running integral G and g of each row */
+    const fde_int *wfi;           /* (rows, 4, nw): flat indices into Gc */
+    const double *ww;             /* (rows, 4, nw) */
+    const unsigned char *wearly;  /* (rows, nw): t - tau < 0 */
+    const unsigned char *wzero;   /* (rows, nw): tau = 0 */
+    const double *ws;             /* (rows, nw): s = t - tau */
+    const double *g0w;            /* (nw): g(y0) */
+    /* output */
+    double *Yout;                 /* (out_rows, dim) */
+    fde_int every, n_steps, out_rows;
+    double *last, *fmax;          /* (dim) */
+    double *work;                 /* (8 dim): scratch */
+    double *Yobs;                 /* (m1 - m0, dim): every step of the call, or NULL */
+    /* results */
+    fde_int fail_m, fail_j, f_evals, g_evals;
+    double fail_v;
+} fde_data;
+
+typedef struct fde_fun {
+    const double **arg;
+    double **res;
+    fde_int *iw;
+    double *w;
+} fde_fun;
+
+static int fun_alloc(fde_fun *fn, int (*work)(fde_int *, fde_int *, fde_int *, fde_int *)) {
+    fde_int na = 0, nr = 0, ni = 0, nw = 0;
+    fn->arg = NULL;
+    fn->res = NULL;
+    fn->iw = NULL;
+    fn->w = NULL;
+    if (work(&na, &nr, &ni, &nw)) return 1;
+    fn->arg = (const double **)calloc((size_t)(na > 0 ? na : 1), sizeof(double *));
+    fn->res = (double **)calloc((size_t)(nr > 0 ? nr : 1), sizeof(double *));
+    fn->iw = (fde_int *)calloc((size_t)(ni > 0 ? ni : 1), sizeof(fde_int));
+    fn->w = (double *)calloc((size_t)(nw > 0 ? nw : 1), sizeof(double));
+    return !(fn->arg && fn->res && fn->iw && fn->w);
+}
+
+static void fun_free(fde_fun *fn) {
+    free(fn->arg);
+    free(fn->res);
+    free(fn->iw);
+    free(fn->w);
+}
+
+typedef struct fde_ws {
+    fde_fun f, g;
+    double *yd, *z, *gy;
+} fde_ws;
+
+/* f(t_m, y) with y(t - d) and z of step m (row r of the block), y the current estimate */
+static int evaluate(fde_data *d, fde_ws *k, fde_int m, fde_int r, double t, const double *y,
+                    double *out) {
+    const fde_int dim = d->dim;
+    const double *yd = y, *z = k->z;
+    fde_int c;
+    if (d->nd) {
+        const fde_int nd = d->nd;
+        double *row = d->Yr + (m % d->nr) * nd;
+        const fde_int *fi = d->dfi + r * 4 * nd;
+        const double *w = d->dw + r * 4 * nd;
+        const unsigned char *early = d->dearly + r * nd, *zero = d->dzero + r * nd;
+        for (c = 0; c < nd; ++c) row[c] = y[d->dsel[c]]; /* node m: the estimate */
+        memcpy(k->yd, y, (size_t)dim * sizeof(double));
+        for (c = 0; c < nd; ++c) {
+            double v = w[c] * d->Yr[fi[c]] + w[nd + c] * d->Yr[fi[nd + c]] +
+                       w[2 * nd + c] * d->Yr[fi[2 * nd + c]] +
+                       w[3 * nd + c] * d->Yr[fi[3 * nd + c]];
+            if (early[c])
+                v = d->y0d[c];
+            else if (zero[c])
+                v = y[d->dsel[c]];
+            k->yd[d->dsel[c]] = v;
+        }
+        yd = k->yd;
+    }
+    if (d->nw) {
+#ifdef FDE_G
+        const fde_int nw = d->nw;
+        const fde_int i = m % d->nr, j = (m - 1 + d->nr) % d->nr;
+        const fde_int *fi = d->wfi + r * 4 * nw;
+        const double *w = d->ww + r * 4 * nw, *s = d->ws + r * nw;
+        const unsigned char *early = d->wearly + r * nw, *zero = d->wzero + r * nw;
+        double *Gm = d->Gc + i * nw, *Gj = d->Gc + j * nw, *gi = d->gv + i * nw;
+        const double *gj = d->gv + j * nw;
+        const double half_h = 0.5 * d->h;
+        k->g.arg[0] = y;
+        k->g.res[0] = k->gy;
+        if (FDE_G(k->g.arg, k->g.res, k->g.iw, k->g.w, 0)) return 4;
+        d->g_evals++;
+        for (c = 0; c < nw; ++c) { /* G_m = G_(m-1) + (h/2)(g_(m-1) + g_m) */
+            const double gm = k->gy[d->wsel[c]];
+            Gm[c] = Gj[c] + half_h * (gj[c] + gm);
+            gi[c] = gm;
+        }
+        memset(k->z, 0, (size_t)dim * sizeof(double));
+        for (c = 0; c < nw; ++c) {
+            double val;
+            if (zero[c]) continue; /* empty window: z = 0 */
+            if (early[c])
+                val = d->g0w[c] * s[c]; /* G(s) = g(y0) s before t = 0 */
+            else
+                val = w[c] * d->Gc[fi[c]] + w[nw + c] * d->Gc[fi[nw + c]] +
+                      w[2 * nw + c] * d->Gc[fi[2 * nw + c]] +
+                      w[3 * nw + c] * d->Gc[fi[3 * nw + c]];
+            k->z[d->wsel[c]] = Gm[c] - val;
+        }
+#else
+        return 4;
+#endif
+    }
+    k->f.arg[0] = &t;
+    k->f.arg[1] = y;
+    k->f.arg[2] = yd;
+    k->f.arg[3] = z;
+    k->f.res[0] = out;
+    d->f_evals++;
+    return FDE_F(k->f.arg, k->f.res, k->f.iw, k->f.w, 0) ? 3 : 0;
+}
+
+/* yp = y0 + sum pred[m-j] f_j, base = y0 + sum corr[m-j] f_j (the lag sums of step m); four
+ * rows of Z per pass, so each accumulator is loaded and stored once per four products */
+static void lags(const fde_data *d, fde_int m, fde_int r, double *yp, double *base) {
+    const fde_int dim = d->dim, KZ = d->KZ, p = m % (2 * d->B);
+    fde_int q, kk, j;
+    for (q = 0; q < d->n_runs; ++q) {
+        const fde_int a = d->runs[3 * q], b = d->runs[3 * q + 1], g = d->runs[3 * q + 2];
+        const double *W0 = d->W + ((g * 2 * d->B + p) * 2) * KZ, *W1 = W0 + KZ;
+        const double s0 = d->st[g * d->st_stride + r];
+        const double *f0 = d->Z + (KZ - 1) * dim;
+        for (j = a; j < b; ++j) yp[j] = base[j] = 0.0;
+        for (kk = 0; kk + 4 <= KZ - 1; kk += 4) {
+            const double *z0 = d->Z + kk * dim, *z1 = z0 + dim, *z2 = z1 + dim, *z3 = z2 + dim;
+            const double a0 = W0[kk], a1 = W0[kk + 1], a2 = W0[kk + 2], a3 = W0[kk + 3];
+            const double b0 = W1[kk], b1 = W1[kk + 1], b2 = W1[kk + 2], b3 = W1[kk + 3];
+            for (j = a; j < b; ++j) {
+                yp[j] += a0 * z0[j] + a1 * z1[j] + a2 * z2[j] + a3 * z3[j];
+                base[j] += b0 * z0[j] + b1 * z1[j] + b2 * z2[j] + b3 * z3[j];
+            }
+        }
+        for (; kk < KZ - 1; ++kk) {
+            const double w0 = W0[kk], w1 = W1[kk], *zk = d->Z + kk * dim;
+            for (j = a; j < b; ++j) {
+                yp[j] += w0 * zk[j];
+                base[j] += w1 * zk[j];
+            }
+        }
+        for (j = a; j < b; ++j) base[j] += s0 * f0[j];
+    }
+}
+
+/* R[m mod 2B] = f_m; at the end of a block the block before leaves the ring for the modes:
+ * H_l <- q_l^B H_l + sum_i q_l^(B-1-i) f_i (acc: one row, contiguous in j) */
+static void push(fde_data *d, fde_int m, const double *fy, double *acc) {
+    const fde_int dim = d->dim, B = d->B, K = d->K, s = m % (2 * B);
+    double *R = d->Z + K * dim;
+    fde_int l, i, j;
+    memcpy(R + s * dim, fy, (size_t)dim * sizeof(double));
+    for (j = 0; j < dim; ++j) {
+        const double a = fabs(fy[j]);
+        if (isnan(a) || a > d->fmax[j]) d->fmax[j] = a;
+    }
+    if (m % B == B - 1) {
+        const double *old = s < B ? R + B * dim : R;
+        for (l = 0; l < K; ++l) {
+            double *H = d->Z + l * dim;
+            const double *El = d->E + l * B, qB = d->qB[l];
+            for (j = 0; j < dim; ++j) acc[j] = El[0] * old[j];
+            for (i = 1; i < B; ++i) {
+                const double e = El[i], *oi = old + i * dim;
+                for (j = 0; j < dim; ++j) acc[j] += e * oi[j];
+            }
+            for (j = 0; j < dim; ++j) H[j] = H[j] * qB + acc[j];
+        }
+    }
+}
+
+static void store(fde_data *d, fde_int m, fde_int r, const double *y) {
+    const size_t n = (size_t)d->dim * sizeof(double);
+    if (d->Yobs) memcpy(d->Yobs + r * d->dim, y, n);
+    if (d->every == 1) {
+        memcpy(d->Yout + m * d->dim, y, n);
+        return;
+    }
+    if (m % d->every == 0)
+        memcpy(d->Yout + (m / d->every) * d->dim, y, n);
+    else if (m == d->n_steps)
+        memcpy(d->Yout + (d->out_rows - 1) * d->dim, y, n);
+    memcpy(d->last, y, n);
+}
+
+/* 0: done; 1: non-finite y; 2: |y_j| > bound; 3: f failed; 4: g failed; 5: no memory.
+ * On 1-4, fail_m / fail_j / fail_v say where; step fail_m is not stored. */
+int fde_run(fde_data *d, fde_int m0, fde_int m1) {
+    const fde_int dim = d->dim;
+    double *yp = d->work, *base = yp + dim, *y = base + dim, *fy = y + dim;
+    fde_ws k;
+    fde_int m, j, c;
+    int status = 0;
+    k.yd = fy + dim;
+    k.z = k.yd + dim;
+    k.gy = k.z + dim;
+    memset(k.z, 0, (size_t)dim * sizeof(double));
+    if (fun_alloc(&k.f, FDE_F_WORK)) status = 5;
+#ifdef FDE_G
+    if (fun_alloc(&k.g, FDE_G_WORK)) status = 5;
+#else
+    k.g.arg = NULL;
+    k.g.res = NULL;
+    k.g.iw = NULL;
+    k.g.w = NULL;
+#endif
+    for (m = m0; m < m1 && !status; ++m) {
+        const fde_int r = m - m0;
+        const double t = (double)m * d->h;
+        lags(d, m, r, yp, base);
+        status = evaluate(d, &k, m, r, t, yp, fy);
+        for (c = 0; c < d->correctors && !status; ++c) {
+            if (c) status = evaluate(d, &k, m, r, t, y, fy);
+            for (j = 0; j < dim && !status; ++j) y[j] = base[j] + d->a0[j] * fy[j];
+        }
+        if (status) {
+            d->fail_m = m;
+            d->fail_j = 0;
+            d->fail_v = NAN;
+            break;
+        }
+        for (j = 0; j < dim; ++j)
+            if (!isfinite(y[j])) {
+                status = 1;
+                break;
+            }
+        if (!status)
+            for (j = 0; j < dim; ++j)
+                if (fabs(y[j]) > d->bound) {
+                    status = 2;
+                    break;
+                }
+        if (status) {
+            d->fail_m = m;
+            d->fail_j = j;
+            d->fail_v = y[j];
+            break;
+        }
+        status = evaluate(d, &k, m, r, t, y, fy);
+        if (status) {
+            d->fail_m = m;
+            d->fail_j = 0;
+            d->fail_v = NAN;
+            break;
+        }
+        store(d, m, r, y);
+        push(d, m, fy, k.gy + dim);
+    }
+    fun_free(&k.f);
+#ifdef FDE_G
+    fun_free(&k.g);
+#endif
+    return status;
+}

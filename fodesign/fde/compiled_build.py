@@ -1,0 +1,191 @@
+"""The compiled time loop's library: CasADi's C for f (and g) linked with ``c/loop.c``.
+
+:func:`rhs_functions` recognises a right-hand side given as a CasADi Function (``f`` itself, or
+a callable with a ``casadi_function`` attribute, as the simulator's loops carry) and wraps it
+with the solver's fixed signature ``(t, y, y_delayed, z) -> dy`` (dense, length dim), so the C
+loop calls every f the same way. :func:`load` generates the C sources (CasADi's
+``CodeGenerator``), compiles them with the driver (:mod:`fodesign.compiler`) and loads the
+library with ctypes -- once per formulation: the key hashes the Functions' serialization, the
+driver's text, the flags, the compiler and casadi's version, and the library is kept under
+``<cache>/fde/<key>/`` (:func:`fodesign.compiler.writable_cache`) and in this process.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import tempfile
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fodesign.compiler import (
+    CodegenError,
+    compile_library,
+    compiler_identity,
+    find_compiler,
+    writable_cache,
+)
+from fodesign.errors import FodesignError
+
+from .exceptions import FdeInputError
+
+#: The driver (one call runs a block of steps).
+DRIVER = Path(__file__).with_name("c") / "loop.c"
+#: Bump when the emitted text changes for the same Functions.
+LOOP_VERSION = 1
+#: No FMA contraction, so the element-wise operations round as numpy's do.
+CFLAGS = ("-O3", "-std=c99", "-fPIC", "-ffp-contract=off")
+
+_LOCK = threading.Lock()
+_LOADED: dict[str, ctypes.CDLL] = {}
+
+
+@dataclass(frozen=True)
+class RhsFunctions:
+    """``f(t, y, yd, z) -> dy`` and ``g(y) -> (dim,)`` (None without a window) as CasADi
+    Functions with dense vector inputs and outputs."""
+
+    f: Any
+    g: Any | None
+
+
+def casadi_of(fn: Any) -> Any | None:
+    """The CasADi Function behind ``fn`` (``fn`` itself or its ``casadi_function``), else None."""
+    if fn is None:
+        return None
+    inner = getattr(fn, "casadi_function", fn)
+    mod = type(inner).__module__ or ""
+    if not mod.startswith("casadi") or type(inner).__name__ != "Function":
+        return None
+    return inner
+
+
+def _vector_in(fn, k: int, n: int) -> bool:
+    sp = fn.sparsity_in(k)
+    return sp.is_dense() and sp.numel() == n and (sp.size1() == 1 or sp.size2() == 1)
+
+
+def rhs_functions(f: Any, g: Any | None, dim: int, *, delayed: bool) -> RhsFunctions | str:
+    """The wrapped Functions, or a one-line reason why ``f`` / ``g`` cannot be compiled."""
+    import casadi as ca
+
+    fc = casadi_of(f)
+    if fc is None:
+        return "f is not a CasADi Function (nor carries one as .casadi_function)"
+    n_in = fc.n_in()
+    if n_in not in (2, 4) or (delayed and n_in != 4):
+        want = "(t, y, y_delayed, z)" if delayed else "(t, y) or (t, y, y_delayed, z)"
+        return f"f: expected a CasADi Function of {want}, got {n_in} inputs"
+    sizes = [1, dim, dim, dim][:n_in]
+    if not all(_vector_in(fc, k, n) for k, n in enumerate(sizes)):
+        return f"f: expected dense inputs of sizes {sizes}"
+    if fc.n_out() < 1 or fc.numel_out(0) != dim:
+        return f"f: expected a first output of {dim} entries"
+    t, y, yd, z = (ca.MX.sym(n, k) for n, k in (("t", 1), ("y", dim), ("yd", dim), ("z", dim)))
+    args = [t, y, yd, z][:n_in]
+    args = [ca.reshape(a, fc.size1_in(k), fc.size2_in(k)) for k, a in enumerate(args)]
+    out = ca.densify(ca.reshape(fc.call(args)[0], dim, 1))
+    F = ca.Function("fde_f", [t, y, yd, z], [out])
+    G = None
+    if g is not None:
+        gc = casadi_of(g)
+        if gc is None:
+            return "g is not a CasADi Function (nor carries one as .casadi_function)"
+        if gc.n_in() != 1 or not _vector_in(gc, 0, dim) or gc.numel_out(0) != dim:
+            return f"g: expected a CasADi Function of y ({dim} entries) returning {dim}"
+        yg = ca.MX.sym("y", dim)
+        arg = ca.reshape(yg, gc.size1_in(0), gc.size2_in(0))
+        G = ca.Function("fde_g", [yg], [ca.densify(ca.reshape(gc.call([arg])[0], dim, 1))])
+    return RhsFunctions(F, G)
+
+
+def _key(fns: RhsFunctions, cmd: list[str]) -> str:
+    import casadi as ca
+
+    h = hashlib.sha256()
+    for part in (
+        f"loop {LOOP_VERSION} casadi {ca.__version__}",
+        compiler_identity(cmd),
+        " ".join([*cmd, *CFLAGS]),
+        DRIVER.read_text(encoding="utf-8"),
+    ):
+        h.update(part.encode())
+    for fn in (fns.f, fns.g):
+        h.update(b"-" if fn is None else fn.serialize().encode())
+    return h.hexdigest()[:20]
+
+
+def _generate(fns: RhsFunctions, directory: Path, key: str) -> tuple[Path, list[str]]:
+    """CasADi's C for the Functions (renamed per key) and the driver's -D names."""
+    import casadi as ca
+
+    names = {"f": f"fde{key[:12]}_f", "g": f"fde{key[:12]}_g"}
+    cg = ca.CodeGenerator(
+        "rhs",
+        {"casadi_real": "double", "casadi_int": "long long", "prefix": f"fde{key[:12]}_cg"},
+    )
+    defs = []
+    for kind, fn in (("f", fns.f), ("g", fns.g)):
+        if fn is None:
+            continue
+        name = names[kind]
+        ins = fn.mx_in()
+        cg.add(ca.Function(name, ins, fn.call(ins)))
+        defs += [f"-DFDE_{kind.upper()}={name}", f"-DFDE_{kind.upper()}_WORK={name}_work"]
+    cg.generate(str(directory) + os.sep)
+    return directory / "rhs.c", defs
+
+
+def load(fns: RhsFunctions, *, cc: str | None = None) -> ctypes.CDLL:
+    """Compile (or reuse) and load the loop for these Functions.
+
+    Raises
+    ------
+    CompilerNotFoundError, CompileError
+        No compiler, or it rejected the sources.
+    fodesign.errors.OutputPathError
+        The cache directory cannot be written (names ``FODESIGN_CACHE_DIR``).
+    """
+    cmd = find_compiler(cc)
+    key = _key(fns, cmd)
+    with _LOCK:
+        lib = _LOADED.get(key)
+        if lib is not None:
+            return lib
+        target = writable_cache() / "fde" / key / "libfdeloop.so"
+        if not target.is_file():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=target.parent, prefix=".gen.") as tmp:
+                src, defs = _generate(fns, Path(tmp), key)
+                compile_library([src, DRIVER], target, cc=cc, cflags=(*CFLAGS, *defs))
+        lib = ctypes.CDLL(str(target))
+        _LOADED[key] = lib
+        return lib
+
+
+def compiled_loop_or_reason(
+    f: Callable, g: Callable | None, dim: int, *, delayed: bool, required: bool
+) -> ctypes.CDLL | str:
+    """The loaded library, or (``required`` False) why the Python loop runs instead.
+
+    With ``required`` (``engine="c"``) every reason is a :class:`FdeInputError` naming
+    ``engine``.
+    """
+    fns = rhs_functions(f, g, dim, delayed=delayed)
+    if isinstance(fns, str):
+        if required:
+            raise FdeInputError("engine", f"expected a compilable right-hand side: {fns}")
+        return fns
+    try:
+        return load(fns)
+    except (CodegenError, RuntimeError, OSError) as exc:  # no compiler, rejected source, cache
+        if required and isinstance(exc, FodesignError):
+            raise
+        if required:
+            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise FdeInputError("engine", f"expected a working C compiler: {first}") from None
+        return f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
