@@ -13,6 +13,7 @@ driver's text, the flags, the compiler and casadi's version, and the library is 
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import os
 import tempfile
@@ -103,13 +104,19 @@ def rhs_functions(f: Any, g: Any | None, dim: int, *, delayed: bool) -> RhsFunct
     return RhsFunctions(F, G)
 
 
+@functools.lru_cache(maxsize=8)
+def _identity(cmd: tuple[str, ...]) -> str:
+    """``cc --version`` once per process and command (a subprocess: not once per solve)."""
+    return compiler_identity(list(cmd))
+
+
 def _key(fns: RhsFunctions, cmd: list[str]) -> str:
     import casadi as ca
 
     h = hashlib.sha256()
     for part in (
         f"loop {LOOP_VERSION} casadi {ca.__version__}",
-        compiler_identity(cmd),
+        _identity(tuple(cmd)),
         " ".join([*cmd, *CFLAGS]),
         DRIVER.read_text(encoding="utf-8"),
     ):

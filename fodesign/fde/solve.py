@@ -38,7 +38,8 @@ MEMORY_BUDGET = 1 << 30  # bytes the full history may take before "auto" picks "
 SOE_TOL = 1e-10  # relative kernel tolerance: far below the methods' errors at usual h
 #: Largest system "auto" compiles: beyond, the Python loop's per-step overhead (~50 us) is a
 #: small share of the history's O(K dim) work, and compiling a large network takes minutes
-#: (a 200-follower network, 8 200 states: 100 s of gcc for a 1.15x faster loop).
+#: (a 200-follower network, 8 006 states: 101 s of gcc for a 1.12x faster loop,
+#: benchmarks/bench_scale.py --compiled-q 200).
 AUTO_C_MAX_DIM = 2048
 
 
@@ -145,8 +146,7 @@ def solve(
         ``"auto"`` (default): ``"c"`` when those hold, the system has at most
         ``AUTO_C_MAX_DIM`` (2048) states and a C compiler works, else ``"python"``.
         ``stats['engine']`` is the one used, ``stats['engine_reason']`` why ``"auto"`` ran
-        Python.  Both give the same values to rounding (the lag sums add in
-        another order).
+        Python.  Both give the same values to rounding (the lag sums add in another order).
     observe
         ``observe(t, Y)`` is handed every accepted step (t_m, y_m), m = 0, 1, ... in order,
         in blocks of at most ``OBSERVE_BLOCK`` rows (``Y`` (k, dim) is reused after the call),
@@ -337,9 +337,8 @@ def _run(step, fe, hist, out: Output, N, h, bound, progress, stats) -> BlowUp | 
     else:
         pstep = next_p = N + 2
     n_final = 0
-    next_o = (
-        OBSERVE_BLOCK - 1 if out.observe is not None else N + 2
-    )  # the buffer holds rows obs_next .. next_o
+    # observe: Output buffers the rows obs_next .. next_o, then hands them over
+    next_o = OBSERVE_BLOCK - 1 if out.observe is not None else N + 2
     try:
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             for m in range(1, N + 1):

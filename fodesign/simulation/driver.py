@@ -164,6 +164,10 @@ def simulate(
     _check_constant_delays(scenario)
     compiled = _compiled_likely(what, scenario, opt, engine)
     opt["history"] = _check_size(scenario, opt, limit, progress, compiled)  # before building
+    if engine == "c" and (opt["method"] != "pece" or opt["history"] != "soe"):
+        m, hi = opt["method"], opt["history"]
+        bad = f"method {m!r}" if m != "pece" else f"history {hi!r}"
+        raise ScenarioError("engine", f"expected method 'pece' and history 'soe', got {bad}")
     # with soe the solver keeps only the saved rows (memory O(1) in the steps); else it keeps
     # every step (the delay buffer, the blow-up diagnosis) and the trajectory is thinned here
     solver_every = opt["save_every"] if opt["history"] == "soe" else 1
