@@ -19,7 +19,22 @@ from fodesign.fde import compiled_build as cb
 from .fde_support import fitted_order, ml_relaxation
 from .test_delays import ALPHA, G_INT, G_POLYS, POLYS, Y0, d_scalar, d_vector, tau_vector
 
-pytestmark = pytest.mark.filterwarnings("error")
+
+def _compiler() -> str | None:
+    from fodesign.compiler import CompilerNotFoundError, find_compiler
+
+    try:
+        find_compiler()
+    except CompilerNotFoundError as exc:
+        return str(exc)
+    return None
+
+
+pytestmark = [
+    pytest.mark.filterwarnings("error"),
+    # CI installs one (build-essential, .ci/run)
+    pytest.mark.skipif(_compiler() is not None, reason=f"no C compiler: {_compiler()}"),
+]
 
 _t, _y2 = ca.SX.sym("t"), ca.SX.sym("y", 2)
 _yd, _z = ca.SX.sym("yd", 2), ca.SX.sym("z", 2)

@@ -16,6 +16,19 @@ from fodesign.errors import ScenarioError
 from fodesign.simulation import estimate_run, simulate
 
 
+def _no_compiler() -> bool:
+    from fodesign.compiler import CompilerNotFoundError, find_compiler
+
+    try:
+        find_compiler()
+    except CompilerNotFoundError:
+        return True
+    return False
+
+
+pytestmark = pytest.mark.skipif(_no_compiler(), reason="no C compiler (.ci/run installs one)")
+
+
 @pytest.fixture(scope="module")
 def repaired():
     return fodesign.load_scenario("repaired")
