@@ -192,7 +192,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     umax = float(np.nanmax(np.abs(traj.controls))) if traj.controls.size else 0.0
     plots = "" if args.no_plots else f" and plots in {out}"
     # u is recomputed on the kept rows only: say so when they are thinned
-    where = "" if every == 1 else f" (on the kept rows, every {every}th step)"
+    where = "" if every == 1 else f" (on the kept rows, 1 step in {every})"
     print(f"max |u| = {umax:.3g}{where}; wrote {out / 'trajectory.npz'}{plots}")
     if traj.blowup is not None:
         what = traj.blowup.message.removeprefix("blow-up ")  # main() prefixes "blow-up: "
