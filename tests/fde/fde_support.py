@@ -1,11 +1,28 @@
-"""Helpers shared by the fde tests: exact solutions and fitted orders (imported by name)."""
+"""Helpers shared by the fde tests: exact solutions, fitted orders and the compiler skip
+(imported by name; tests/simulate imports ``needs_compiler`` too)."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+import pytest
 from pymittagleffler import mittag_leffler
+
+from fodesign.compiler import CompilerNotFoundError, find_compiler
+
+
+def _missing_compiler() -> str | None:
+    try:
+        find_compiler()
+    except CompilerNotFoundError as exc:
+        return str(exc)
+    return None
+
+
+_MISSING = _missing_compiler()
+#: Skip a test of the compiled loop when no C compiler is found (.ci/run installs one).
+needs_compiler = pytest.mark.skipif(_MISSING is not None, reason=f"no C compiler: {_MISSING}")
 
 
 def ml_relaxation(t: np.ndarray, alpha: float, lam: float = 1.0) -> np.ndarray:

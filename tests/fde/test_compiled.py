@@ -16,24 +16,12 @@ import pytest
 from fodesign.fde import BlowUp, DelayError, FdeInputError, solve
 from fodesign.fde import compiled_build as cb
 
-from .fde_support import fitted_order, ml_relaxation
+from .fde_support import fitted_order, ml_relaxation, needs_compiler
 from .test_delays import ALPHA, G_INT, G_POLYS, POLYS, Y0, d_scalar, d_vector, tau_vector
-
-
-def _compiler() -> str | None:
-    from fodesign.compiler import CompilerNotFoundError, find_compiler
-
-    try:
-        find_compiler()
-    except CompilerNotFoundError as exc:
-        return str(exc)
-    return None
-
 
 pytestmark = [
     pytest.mark.filterwarnings("error"),
-    # CI installs one (build-essential, .ci/run)
-    pytest.mark.skipif(_compiler() is not None, reason=f"no C compiler: {_compiler()}"),
+    needs_compiler,
 ]
 
 _t, _y2 = ca.SX.sym("t"), ca.SX.sym("y", 2)

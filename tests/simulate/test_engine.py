@@ -14,19 +14,9 @@ import fodesign
 from fodesign.cli import main
 from fodesign.errors import ScenarioError
 from fodesign.simulation import estimate_run, simulate
+from tests.fde.fde_support import needs_compiler
 
-
-def _no_compiler() -> bool:
-    from fodesign.compiler import CompilerNotFoundError, find_compiler
-
-    try:
-        find_compiler()
-    except CompilerNotFoundError:
-        return True
-    return False
-
-
-pytestmark = pytest.mark.skipif(_no_compiler(), reason="no C compiler (.ci/run installs one)")
+pytestmark = needs_compiler
 
 
 @pytest.fixture(scope="module")
