@@ -66,7 +66,16 @@ def hull_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
 
 
 def _lstsq_batched(E: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Minimum-norm least squares for a batch of small systems via pseudo-inverses."""
+    """Minimum-norm least squares for a batch of small systems via pseudo-inverses; for one
+    edge (a segment, the two-leader hull) in closed form, ``c = e.r / e.e`` (``c = 0`` when
+    the edge is 0, as the pseudo-inverse gives), ~50x faster than a batched SVD."""
+    if E.shape[-1] == 1:
+        e = E[..., 0]
+        ee = np.einsum("...i,...i->...", e, e)
+        er = np.einsum("...i,...i->...", e, rhs)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = np.where(ee > 0, er / np.where(ee > 0, ee, 1.0), 0.0)
+        return c[..., None]
     return np.einsum("...ij,...j->...i", np.linalg.pinv(E), rhs)
 
 

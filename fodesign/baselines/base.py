@@ -18,6 +18,9 @@ open plant model ``rhs_plant``; its state is ``[plants, leaders, x_1 .. x_Q]``.
 
 from __future__ import annotations
 
+import hashlib
+import threading
+from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -27,7 +30,13 @@ import numpy as np
 
 from fodesign.graph import hull_weights
 from fodesign.scenario.model import Scenario
-from fodesign.symbolic.network import Layout, build_network
+from fodesign.symbolic.network import (
+    BUILD_STATS,
+    FORMULATION_CACHE_SIZE,
+    Layout,
+    bind_parameters,
+    formulation,
+)
 
 
 def per_axis(value: object, n: int, field: str, *, positive: bool = False) -> tuple[float, ...]:
@@ -65,6 +74,12 @@ class Baseline:
         started at ``e0`` so there is no derivative kick).
     parameters : mapping
         The gains and scalings, for the record (a number, or a list per axis).
+    parametric : casadi.Function, optional
+        ``(e, x, theta) -> (u, dx)``: ``law`` with its numbers as the input ``theta``, so the
+        closed loop takes them as parameters (:mod:`fodesign.symbolic.parameters`) and other
+        gains reuse the built and compiled loop. None: ``law`` has its numbers built in.
+    theta : ndarray
+        The numbers ``law`` fixes in ``parametric`` (empty without ``parametric``).
     """
 
     name: str
@@ -72,10 +87,44 @@ class Baseline:
     state_labels: tuple[str, ...]
     initial: Callable[[np.ndarray], np.ndarray]
     parameters: Mapping[str, object] = field(default_factory=dict)
+    parametric: ca.Function | None = None
+    theta: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n_states(self) -> int:
         return len(self.state_labels)
+
+
+def bind_law(law: ca.Function, theta: np.ndarray, name: str) -> ca.Function:
+    """``law(e, x, theta)`` with ``theta`` fixed: the ``(e, x) -> (u, dx)`` of a Baseline."""
+    e, x = ca.SX.sym("e", law.size1_in(0)), ca.SX.sym("x", law.size1_in(1))
+    return ca.Function(name, [e, x], law(e, x, ca.DM(theta)), ["e", "x"], ["u", "dx"])
+
+
+@dataclass(frozen=True, eq=False)
+class BaselineFormulation:
+    """The closed loop of a baseline with its numbers and the network's as ``p`` =
+    ``[network p, theta]``: ``rhs(t, y, y_delayed, z, p)``, ``controls(t, y, p)``; built once
+    per structure (:func:`baseline_network`)."""
+
+    key: str
+    layout: Layout
+    size: int
+    rhs: ca.Function
+    g: ca.Function
+    delay: ca.Function
+    window: ca.Function
+    controls: ca.Function
+    has_delay: np.ndarray
+    has_window: np.ndarray
+    _symbols: tuple = field(repr=False, default=())
+
+    @cached_property
+    def jac_y(self) -> ca.Function:
+        """``(t, y, y_delayed, z, p) -> d rhs / d y``."""
+        tt, y, yd, z, p, dy = self._symbols
+        return ca.Function("baseline_jac_y", [tt, y, yd, z, p], [ca.jacobian(dy, y)],
+                           ["t", "y", "y_delayed", "z", "p"], ["jac_y"])  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,30 +134,37 @@ class BaselineModel:
     ``rhs(t, y, y_delayed, z) -> dy`` over ``y = [plants, leaders, x_1..x_Q]`` (``size``
     entries); ``g``, ``delay``, ``window``, ``has_delay``, ``has_window``, ``alpha``, ``y0``
     as in :class:`fodesign.symbolic.NetworkModel` (``alpha = 1`` for the controller states);
-    ``controls(t, y) -> u`` (Q n, follower-major); ``xi`` the reference weights.
+    ``controls(t, y) -> u`` (Q n, follower-major); ``xi`` the reference weights. ``rhs``,
+    ``controls`` and ``jac_y`` are the :class:`BaselineFormulation`'s bound to ``p``.
     """
 
-    layout: Layout
+    formulation: BaselineFormulation
     baseline: Baseline
-    size: int
-    rhs: ca.Function
-    g: ca.Function
-    delay: ca.Function
-    window: ca.Function
-    controls: ca.Function
-    has_delay: np.ndarray
-    has_window: np.ndarray
+    p: np.ndarray
     alpha: np.ndarray
     y0: np.ndarray
     xi: np.ndarray
-    _symbols: tuple = field(repr=False, default=())
+
+    layout = property(lambda self: self.formulation.layout)
+    size = property(lambda self: self.formulation.size)
+    g = property(lambda self: self.formulation.g)
+    delay = property(lambda self: self.formulation.delay)
+    window = property(lambda self: self.formulation.window)
+    has_delay = property(lambda self: self.formulation.has_delay)
+    has_window = property(lambda self: self.formulation.has_window)
+
+    @cached_property
+    def rhs(self) -> ca.Function:
+        return bind_parameters(self.formulation.rhs, self.p, "baseline_rhs")
+
+    @cached_property
+    def controls(self) -> ca.Function:
+        return bind_parameters(self.formulation.controls, self.p, "baseline_controls")
 
     @cached_property
     def jac_y(self) -> ca.Function:
         """``(t, y, y_delayed, z) -> d rhs / d y``."""
-        tt, y, yd, z, dy = self._symbols
-        return ca.Function("baseline_jac_y", [tt, y, yd, z], [ca.jacobian(dy, y)],
-                           ["t", "y", "y_delayed", "z"], ["jac_y"])  # fmt: skip
+        return bind_parameters(self.formulation.jac_y, self.p, "baseline_jac_y")
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -131,10 +187,28 @@ class BaselineModel:
         )
 
 
+_CACHE: OrderedDict[str, BaselineFormulation] = OrderedDict()
+_LOCK = threading.Lock()
+_LAW_DIGESTS: dict[int, tuple[ca.Function, str]] = {}
+
+
+def _law_digest(fn: ca.Function) -> str:
+    """SHA-256 of a law's serialization, memoised per Function object (laws are cached)."""
+    hit = _LAW_DIGESTS.get(id(fn))
+    if hit is None or hit[0] is not fn:
+        hit = (fn, hashlib.sha256(fn.serialize().encode()).hexdigest())
+        _LAW_DIGESTS[id(fn)] = hit
+    return hit[1]
+
+
 def baseline_network(
     scenario: Scenario, baseline: Baseline, *, faults: bool = True
 ) -> BaselineModel:
     """Closed loop of ``baseline`` on ``scenario``'s plants (4)-(5) and leaders (40).
+
+    The Functions are built once per structure -- the network's
+    :func:`~fodesign.symbolic.network.formulation` and the baseline's ``parametric`` law --
+    and bound to the scenario's and the baseline's numbers (a bounded LRU per process).
 
     Parameters
     ----------
@@ -147,16 +221,62 @@ def baseline_network(
     -------
     BaselineModel
     """
-    net = build_network(scenario, faults=faults)
-    lay = net.layout
+    net = formulation(scenario, faults=faults)
+    law = baseline.parametric if baseline.parametric is not None else baseline.law
+    theta = np.asarray(baseline.theta if baseline.parametric is not None else (), dtype=float)
+    # the network key holds the edges, hence the reference weights xi
+    key = hashlib.sha256(repr((net.key, baseline.n_states, _law_digest(law))).encode()).hexdigest()
+    with _LOCK:
+        form = _CACHE.get(key)
+        if form is not None:
+            _CACHE.move_to_end(key)
+            BUILD_STATS["reused"] += 1
+    if form is None:
+        form = _build(scenario, net, law, baseline.n_states, theta.size, key)
+        with _LOCK:
+            _CACHE[key] = form
+            while len(_CACHE) > FORMULATION_CACHE_SIZE:
+                _CACHE.popitem(last=False)
+            BUILD_STATS["built"] += 1
+    model = net.bind(scenario)
+    lay = form.layout
     q, r, n = lay.n_followers, lay.n_leaders, lay.n_state
     p, m = lay.n_physical, baseline.n_states
+    xi = hull_weights(scenario)
+
+    def ext(a, fill):
+        out = np.concatenate([np.asarray(a)[:p], np.full(q * m, fill, dtype=np.asarray(a).dtype)])
+        out.flags.writeable = False
+        return out
+
+    y0p = np.asarray(model.y0)[:p]
+    S0 = y0p[: q * n].reshape(q, n)
+    V0 = y0p[lay.leader_offset : p].reshape(r, n)
+    E0 = xi @ V0 - S0
+    x0 = np.concatenate([np.asarray(baseline.initial(E0[i]), dtype=float).ravel()
+                         for i in range(q)]) if m else np.zeros(0)  # fmt: skip
+    y0 = np.concatenate([y0p, x0])
+    pv = np.concatenate([model.p, theta])
+    for a in (y0, pv):
+        a.flags.writeable = False
+    return BaselineModel(formulation=form, baseline=baseline, p=pv, alpha=ext(model.alpha, 1.0),
+                         y0=y0, xi=xi)  # fmt: skip
+
+
+def _build(scenario: Scenario, net, law: ca.Function, m: int, n_theta: int,
+           key: str) -> BaselineFormulation:  # fmt: skip
+    """The baseline's closed-loop Functions with ``p = [network p, theta]``."""
+    lay = net.layout
+    q, r, n = lay.n_followers, lay.n_leaders, lay.n_state
+    p = lay.n_physical
     size = p + q * m
     pad = lay.size - p
+    n_net = net.parameters.size
     xi = hull_weights(scenario)
 
     tt = ca.MX.sym("t")
     y, yd, z = ca.MX.sym("y", size), ca.MX.sym("y_delayed", size), ca.MX.sym("z", size)
+    pv = ca.MX.sym("p", n_net + n_theta)
 
     def full(v):  # the network's open model takes the full proposed-loop layout
         return ca.vertcat(v[:p], ca.DM.zeros(pad, 1))
@@ -165,13 +285,17 @@ def baseline_network(
     V = ca.reshape(y[lay.leader_offset : p], n, r)
     X = ca.reshape(y[p:], m, q) if m else ca.MX(0, q)
     E = ca.mtimes(V, ca.DM(xi).T) - S  # e_i = r_i - s_i, columns
-    law = baseline.law.map(q) if q > 1 else baseline.law
-    U, dX = law(E, X)
-    dphys = net.rhs_plant(tt, full(y), full(yd), full(z), ca.vec(U))
+    fmap = law.map(q) if q > 1 else law
+    if law.n_in() == 3:
+        U, dX = fmap(E, X, ca.repmat(pv[n_net:], 1, q))
+    else:
+        U, dX = fmap(E, X)
+    dphys = net.rhs_plant(tt, full(y), full(yd), full(z), ca.vec(U), pv[:n_net])
     dy = ca.vertcat(dphys, ca.vec(dX))
-    names = ["t", "y", "y_delayed", "z"]
-    rhs = ca.Function("baseline_rhs", [tt, y, yd, z], [dy], names, ["dy"])
-    controls = ca.Function("baseline_controls", [tt, y], [ca.vec(U)], ["t", "y"], ["u"])
+    names = ["t", "y", "y_delayed", "z", "p"]
+    rhs = ca.Function("baseline_rhs_p", [tt, y, yd, z, pv], [dy], names, ["dy"])
+    controls = ca.Function("baseline_controls_p", [tt, y, pv], [ca.vec(U)], ["t", "y", "p"],
+                           ["u"])  # fmt: skip
 
     g = ca.Function("baseline_g", [y], [ca.vertcat(net.g(full(y))[:p], ca.MX(q * m, 1))],
                     ["y"], ["g"])  # fmt: skip
@@ -183,22 +307,13 @@ def baseline_network(
         "baseline_window", [ts], [ca.vertcat(net.window(ts)[:p], ca.MX(q * m, 1))], ["t"], ["tau"]
     )
 
-    def ext(a, fill):
-        out = np.concatenate([np.asarray(a)[:p], np.full(q * m, fill, dtype=np.asarray(a).dtype)])
+    def ext(a):
+        out = np.concatenate([np.asarray(a)[:p], np.zeros(q * m, dtype=bool)])
         out.flags.writeable = False
         return out
 
-    y0p = np.asarray(net.y0)[:p]
-    S0 = y0p[: q * n].reshape(q, n)
-    V0 = y0p[lay.leader_offset : p].reshape(r, n)
-    E0 = xi @ V0 - S0
-    x0 = np.concatenate([np.asarray(baseline.initial(E0[i]), dtype=float).ravel()
-                         for i in range(q)]) if m else np.zeros(0)  # fmt: skip
-    y0 = np.concatenate([y0p, x0])
-    y0.flags.writeable = False
-    return BaselineModel(
-        layout=lay, baseline=baseline, size=size, rhs=rhs, g=g, delay=delay, window=window,
-        controls=controls, has_delay=ext(net.has_delay, False),
-        has_window=ext(net.has_window, False), alpha=ext(net.alpha, 1.0), y0=y0, xi=xi,
-        _symbols=(tt, y, yd, z, dy),
+    return BaselineFormulation(
+        key=key, layout=lay, size=size, rhs=rhs, g=g, delay=delay, window=window,
+        controls=controls, has_delay=ext(net.has_delay), has_window=ext(net.has_window),
+        _symbols=(tt, y, yd, z, pv, dy),
     )  # fmt: skip

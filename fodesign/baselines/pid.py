@@ -30,19 +30,64 @@ at ``h = 1e-3`` and errors up to 100), or use ``method: trapezoid``.
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
-from fodesign.baselines.base import Baseline, per_axis
+from fodesign.baselines.base import Baseline, bind_law, per_axis
 from fodesign.options import integer, positive
 from fodesign.scenario.baselines import FILTER_TIME, KD, KI, KP, Gain
 
-__all__ = ["FILTER_TIME", "KD", "KI", "KP", "pid_baseline", "pid_law"]
+__all__ = [
+    "FILTER_TIME", "KD", "KI", "KP", "pid_baseline", "pid_law", "pid_parametric_law",
+    "pid_theta",
+]  # fmt: skip
 
 
 def _record(g: tuple[float, ...]) -> float | list[float]:
     """A gain for the record: one number when every axis has it."""
     return g[0] if len(set(g)) == 1 else list(g)
+
+
+@functools.lru_cache(maxsize=32)
+def pid_parametric_law(n: int, anti_windup: bool) -> ca.Function:
+    """``pid(e, x, theta) -> (u, dx)``: :func:`pid_law` with its numbers as ``theta`` =
+    ``[K_p (n), K_i (n), K_d (n), T_f, L (n, with anti_windup only)]`` (:func:`pid_theta`).
+
+    One Function per ``(n, anti_windup)``: the gains never rebuild it.
+    """
+    e, x = ca.SX.sym("e", n), ca.SX.sym("x", 2 * n)
+    th = ca.SX.sym("theta", 3 * n + 1 + (n if anti_windup else 0))
+    kp, ki, kd, tf = th[:n], th[n : 2 * n], th[2 * n : 3 * n], th[3 * n]
+    integ, filt = x[:n], x[n:]
+    de = (e - filt) / tf
+    u = ca.vertcat(*[kp[k] * e[k] + ki[k] * integ[k] + kd[k] * de[k] for k in range(n)])
+    if not anti_windup:
+        di = e
+    else:
+        lim = th[3 * n + 1 :]
+        di = ca.vertcat(*[e[k] - ca.fmax(e[k] * integ[k], 0.0) * integ[k] / (lim[k] * lim[k])
+                          for k in range(n)])  # fmt: skip
+    return ca.Function("pid_p", [e, x, th], [u, ca.vertcat(di, de)], ["e", "x", "theta"],
+                       ["u", "dx"])  # fmt: skip
+
+
+def pid_theta(
+    n: int,
+    *,
+    kp: Gain = KP,
+    ki: Gain = KI,
+    kd: Gain = KD,
+    filter_time: float = FILTER_TIME,
+    integral_limit: Gain | None = None,
+) -> np.ndarray:
+    """``theta`` of :func:`pid_parametric_law` from the gains, each validated (names the key)."""
+    kp_, ki_, kd_ = (per_axis(v, n, k) for k, v in (("kp", kp), ("ki", ki), ("kd", kd)))
+    lim = () if integral_limit is None else per_axis(
+        integral_limit, n, "integral_limit", positive=True)  # fmt: skip
+    tf = positive(filter_time, "filter_time")
+    return np.array([*kp_, *ki_, *kd_, tf, *lim], dtype=float)
 
 
 def pid_law(
@@ -59,20 +104,9 @@ def pid_law(
     ``kp``, ``ki``, ``kd`` (>= 0) and ``integral_limit`` (> 0, None = no anti-windup) are a
     number or ``n`` numbers, one per component.
     """
-    kp_, ki_, kd_ = (per_axis(v, n, k) for k, v in (("kp", kp), ("ki", ki), ("kd", kd)))
-    lim = None if integral_limit is None else per_axis(
-        integral_limit, n, "integral_limit", positive=True)  # fmt: skip
-    tf = positive(filter_time, "filter_time")
-    e, x = ca.SX.sym("e", n), ca.SX.sym("x", 2 * n)
-    integ, filt = x[:n], x[n:]
-    de = (e - filt) / tf
-    u = ca.vertcat(*[kp_[k] * e[k] + ki_[k] * integ[k] + kd_[k] * de[k] for k in range(n)])
-    if lim is None:
-        di = e
-    else:
-        di = ca.vertcat(*[e[k] - ca.fmax(e[k] * integ[k], 0.0) * integ[k] / lim[k] ** 2
-                          for k in range(n)])  # fmt: skip
-    return ca.Function("pid", [e, x], [u, ca.vertcat(di, de)], ["e", "x"], ["u", "dx"])
+    theta = pid_theta(n, kp=kp, ki=ki, kd=kd, filter_time=filter_time,
+                      integral_limit=integral_limit)  # fmt: skip
+    return bind_law(pid_parametric_law(n, integral_limit is not None), theta, "pid")
 
 
 def pid_baseline(
@@ -104,7 +138,10 @@ def pid_baseline(
         States ``int1..intn, filt1..filtn`` per follower.
     """
     n = integer(n, "n", lo=1)
-    law = pid_law(n, kp=kp, ki=ki, kd=kd, filter_time=filter_time, integral_limit=integral_limit)
+    theta = pid_theta(n, kp=kp, ki=ki, kd=kd, filter_time=filter_time,
+                      integral_limit=integral_limit)  # fmt: skip
+    parametric = pid_parametric_law(n, integral_limit is not None)
+    law = bind_law(parametric, theta, "pid")
 
     def initial(e0: np.ndarray) -> np.ndarray:
         return np.concatenate([np.zeros(n), np.asarray(e0, dtype=float)])
@@ -116,4 +153,5 @@ def pid_baseline(
     params["filter_time"] = float(filter_time)
     if integral_limit is not None:  # recorded only when on: the default record is unchanged
         params["integral_limit"] = _record(per_axis(integral_limit, n, "integral_limit"))
-    return Baseline(name="pid", law=law, state_labels=labels, initial=initial, parameters=params)
+    return Baseline(name="pid", law=law, state_labels=labels, initial=initial, parameters=params,
+                    parametric=parametric, theta=theta)  # fmt: skip

@@ -39,10 +39,12 @@ them derives them from its ``u_max`` the same way); ``T_f = 0.05`` s as for the 
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
-from fodesign.baselines.base import Baseline, per_axis
+from fodesign.baselines.base import Baseline, bind_law, per_axis
 from fodesign.options import integer, positive
 from fodesign.scenario.baselines import FILTER_TIME, KD, KP, U_MAX, Gain
 
@@ -106,6 +108,29 @@ def mamdani_function() -> ca.Function:
     return ca.Function("mamdani", [en, dn], [mamdani_expression(en, dn)], ["e_n", "de_n"], ["c"])
 
 
+@functools.lru_cache(maxsize=32)
+def type1_parametric_law(n: int) -> ca.Function:
+    """``type1(e, x, theta) -> (u, dx)``: :func:`type1_law` with ``theta`` =
+    ``[e_scale (n), de_scale (n), u_max (n), T_f]`` (one Function per ``n``)."""
+    e, x = ca.SX.sym("e", n), ca.SX.sym("x", n)
+    th = ca.SX.sym("theta", 3 * n + 1)
+    es, ds, um, tf = th[:n], th[n : 2 * n], th[2 * n : 3 * n], th[3 * n]
+    de = (e - x) / tf
+    u = ca.vertcat(*[um[k] / SATURATED * mamdani_expression(e[k] / es[k], de[k] / ds[k])
+                     for k in range(n)])  # fmt: skip
+    return ca.Function("type1_p", [e, x, th], [u, de], ["e", "x", "theta"], ["u", "dx"])
+
+
+def type1_theta(n: int, *, e_scale: Gain, de_scale: Gain, u_max: Gain = U_MAX,
+                filter_time: float = FILTER_TIME) -> np.ndarray:  # fmt: skip
+    """``theta`` of :func:`type1_parametric_law`, each scaling validated (names the key)."""
+    es = per_axis(e_scale, n, "e_scale", positive=True)
+    ds = per_axis(de_scale, n, "de_scale", positive=True)
+    um = per_axis(u_max, n, "u_max", positive=True)
+    tf = positive(filter_time, "filter_time")
+    return np.array([*es, *ds, *um, tf], dtype=float)
+
+
 def type1_law(
     n: int,
     *,
@@ -118,15 +143,9 @@ def type1_law(
 
     ``e_scale``, ``de_scale``, ``u_max`` (> 0): a number or ``n`` numbers, one per component.
     """
-    es = per_axis(e_scale, n, "e_scale", positive=True)
-    ds = per_axis(de_scale, n, "de_scale", positive=True)
-    um = per_axis(u_max, n, "u_max", positive=True)
-    tf = positive(filter_time, "filter_time")
-    e, x = ca.SX.sym("e", n), ca.SX.sym("x", n)
-    de = (e - x) / tf
-    u = ca.vertcat(*[um[k] / SATURATED * mamdani_expression(e[k] / es[k], de[k] / ds[k])
-                     for k in range(n)])  # fmt: skip
-    return ca.Function("type1", [e, x], [u, de], ["e", "x"], ["u", "dx"])
+    theta = type1_theta(n, e_scale=e_scale, de_scale=de_scale, u_max=u_max,
+                        filter_time=filter_time)  # fmt: skip
+    return bind_law(type1_parametric_law(n), theta, "type1")
 
 
 def _record(g: tuple[float, ...]) -> float | list[float]:
@@ -167,7 +186,9 @@ def type1_baseline(
         e_scale, n, "e_scale", positive=True)  # fmt: skip
     ds = tuple(g / KD for g in gain) if de_scale is None else per_axis(
         de_scale, n, "de_scale", positive=True)  # fmt: skip
-    law = type1_law(n, e_scale=es, de_scale=ds, u_max=um, filter_time=filter_time)
+    theta = type1_theta(n, e_scale=es, de_scale=ds, u_max=um, filter_time=filter_time)
+    parametric = type1_parametric_law(n)
+    law = bind_law(parametric, theta, "type1")
 
     def initial(e0: np.ndarray) -> np.ndarray:
         return np.asarray(e0, dtype=float).copy()
@@ -176,4 +197,5 @@ def type1_baseline(
                     initial=initial,
                     parameters={"e_scale": _record(es), "de_scale": _record(ds),
                                 "u_max": _record(um),
-                                "filter_time": float(filter_time)})  # fmt: skip
+                                "filter_time": float(filter_time)},
+                    parametric=parametric, theta=theta)  # fmt: skip

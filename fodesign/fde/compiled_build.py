@@ -23,6 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from fodesign.compiler import (
     CodegenError,
     compile_library,
@@ -37,7 +39,7 @@ from .exceptions import FdeInputError
 #: The driver (one call runs a block of steps).
 DRIVER = Path(__file__).with_name("c") / "loop.c"
 #: Bump when the emitted text changes for the same Functions.
-LOOP_VERSION = 1
+LOOP_VERSION = 2  # 2: f takes the parameter vector p
 #: No FMA contraction, so the element-wise operations round as numpy's do.
 CFLAGS = ("-O3", "-std=c99", "-fPIC", "-ffp-contract=off")
 
@@ -47,11 +49,28 @@ _LOADED: dict[str, ctypes.CDLL] = {}
 
 @dataclass(frozen=True)
 class RhsFunctions:
-    """``f(t, y, yd, z) -> dy`` and ``g(y) -> (dim,)`` (None without a window) as CasADi
-    Functions with dense vector inputs and outputs."""
+    """``f(t, y, yd, z, p) -> dy`` and ``g(y) -> (dim,)`` (None without a window) as CasADi
+    Functions with dense vector inputs and outputs; ``params`` the values of ``p`` (the run's
+    numbers: not part of the library, so other numbers reuse it)."""
 
     f: Any
     g: Any | None
+    params: Any = None
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """A loaded loop library, the parameters to run it with, its cache key and whether this
+    call compiled it (``built``) rather than found it in this process or the cache."""
+
+    lib: ctypes.CDLL
+    params: Any
+    key: str
+    built: bool
+
+
+#: Libraries this process compiled, and loads served by the cache (in process or on disk).
+LOAD_STATS = {"compiled": 0, "cache_hits": 0}
 
 
 def casadi_of(fn: Any) -> Any | None:
@@ -78,19 +97,27 @@ def rhs_functions(f: Any, g: Any | None, dim: int, *, delayed: bool) -> RhsFunct
     if fc is None:
         return "f is not a CasADi Function (nor carries one as .casadi_function)"
     n_in = fc.n_in()
-    if n_in not in (2, 4) or (delayed and n_in != 4):
-        want = "(t, y, y_delayed, z)" if delayed else "(t, y) or (t, y, y_delayed, z)"
+    if n_in not in (2, 4, 5) or (delayed and n_in < 4):
+        want = "(t, y, y_delayed, z[, p])" if delayed else "(t, y) or (t, y, y_delayed, z[, p])"
         return f"f: expected a CasADi Function of {want}, got {n_in} inputs"
-    sizes = [1, dim, dim, dim][:n_in]
-    if not all(_vector_in(fc, k, n) for k, n in enumerate(sizes)):
+    params = np.zeros(0)
+    if n_in == 5:
+        raw = getattr(f, "casadi_params", None)
+        params = np.ascontiguousarray(np.asarray(raw if raw is not None else (), dtype=float))
+        if raw is None or params.ndim != 1 or params.size != fc.numel_in(4):
+            return (f"f: expected .casadi_params with {fc.numel_in(4)} numbers for the input p "
+                    "of its CasADi Function")  # fmt: skip
+    sizes = [1, dim, dim, dim, params.size][:n_in]
+    if not all(_vector_in(fc, k, n) for k, n in enumerate(sizes) if n):
         return f"f: expected dense inputs of sizes {sizes}"
     if fc.n_out() < 1 or fc.numel_out(0) != dim:
         return f"f: expected a first output of {dim} entries"
     t, y, yd, z = (ca.MX.sym(n, k) for n, k in (("t", 1), ("y", dim), ("yd", dim), ("z", dim)))
-    args = [t, y, yd, z][:n_in]
+    p = ca.MX.sym("p", params.size)
+    args = [t, y, yd, z, p][:n_in]
     args = [ca.reshape(a, fc.size1_in(k), fc.size2_in(k)) for k, a in enumerate(args)]
     out = ca.densify(ca.reshape(fc.call(args)[0], dim, 1))
-    F = ca.Function("fde_f", [t, y, yd, z], [out])
+    F = ca.Function("fde_f", [t, y, yd, z, p], [out])
     G = None
     if g is not None:
         gc = casadi_of(g)
@@ -101,7 +128,7 @@ def rhs_functions(f: Any, g: Any | None, dim: int, *, delayed: bool) -> RhsFunct
         yg = ca.MX.sym("y", dim)
         arg = ca.reshape(yg, gc.size1_in(0), gc.size2_in(0))
         G = ca.Function("fde_g", [yg], [ca.densify(ca.reshape(gc.call([arg])[0], dim, 1))])
-    return RhsFunctions(F, G)
+    return RhsFunctions(F, G, params)
 
 
 @functools.lru_cache(maxsize=8)
@@ -147,8 +174,12 @@ def _generate(fns: RhsFunctions, directory: Path, key: str) -> tuple[Path, list[
     return directory / "rhs.c", defs
 
 
-def load(fns: RhsFunctions, *, cc: str | None = None) -> ctypes.CDLL:
+def load(fns: RhsFunctions, *, cc: str | None = None) -> Loaded:
     """Compile (or reuse) and load the loop for these Functions.
+
+    Concurrent processes may compile the same key at once: each builds in its own temporary
+    directory and renames the library into place (:func:`fodesign.compiler.compile_library`),
+    so both end with a valid library and the cache never holds a partial one.
 
     Raises
     ------
@@ -159,24 +190,100 @@ def load(fns: RhsFunctions, *, cc: str | None = None) -> ctypes.CDLL:
     """
     cmd = find_compiler(cc)
     key = _key(fns, cmd)
+    built = False
     with _LOCK:
         lib = _LOADED.get(key)
-        if lib is not None:
-            return lib
-        target = writable_cache() / "fde" / key / "libfdeloop.so"
-        if not target.is_file():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=target.parent, prefix=".gen.") as tmp:
-                src, defs = _generate(fns, Path(tmp), key)
-                compile_library([src, DRIVER], target, cc=cc, cflags=(*CFLAGS, *defs))
-        lib = ctypes.CDLL(str(target))
-        _LOADED[key] = lib
-        return lib
+        if lib is None:
+            target = writable_cache() / "fde" / key / "libfdeloop.so"
+            if not target.is_file():
+                target.parent.mkdir(parents=True, exist_ok=True)
+                with tempfile.TemporaryDirectory(dir=target.parent, prefix=".gen.") as tmp:
+                    src, defs = _generate(fns, Path(tmp), key)
+                    compile_library([src, DRIVER], target, cc=cc, cflags=(*CFLAGS, *defs))
+                built = True
+            lib = ctypes.CDLL(str(target))
+            _LOADED[key] = lib
+        LOAD_STATS["compiled" if built else "cache_hits"] += 1
+    return Loaded(lib=lib, params=fns.params, key=key, built=built)
+
+
+#: The row evaluator (``fde_rows``) of :func:`row_function`.
+ROWS_DRIVER = Path(__file__).with_name("c") / "rows.c"
+
+
+def row_function(fn: Any, params: Any, *, cc: str | None = None) -> Callable:
+    """``(t (T,), Y (T, dim)) -> (T, k)``: the CasADi Function ``fn(t, y, p) -> out`` (dense
+    vectors; ``p`` fixed to ``params``) compiled to C and evaluated row by row, once per
+    formulation and machine (cached like the loop: the key hashes ``fn``'s serialization).
+
+    Raises
+    ------
+    CompilerNotFoundError, CompileError
+        No compiler, or it rejected the sources.
+    """
+    import casadi as ca
+
+    dim, k = fn.numel_in(1), fn.numel_out(0)
+    params = np.ascontiguousarray(np.asarray(params, dtype=float).ravel())
+    t, y, p = ca.MX.sym("t"), ca.MX.sym("y", dim), ca.MX.sym("p", params.size)
+    H = ca.Function("fde_h", [t, y, p], [ca.densify(ca.reshape(fn(t, y, p), k, 1))])
+    cmd = find_compiler(cc)
+    h = hashlib.sha256()
+    for part in (f"rows {LOOP_VERSION} casadi {ca.__version__}", _identity(tuple(cmd)),
+                 " ".join([*cmd, *CFLAGS]), ROWS_DRIVER.read_text(encoding="utf-8"),
+                 H.serialize()):  # fmt: skip
+        h.update(part.encode())
+    key = h.hexdigest()[:20]
+    with _LOCK:
+        lib = _LOADED.get(key)
+        if lib is None:
+            target = writable_cache() / "fde" / key / "libfderows.so"
+            if not target.is_file():
+                target.parent.mkdir(parents=True, exist_ok=True)
+                with tempfile.TemporaryDirectory(dir=target.parent, prefix=".gen.") as tmp:
+                    name = f"fde{key[:12]}_h"
+                    cg = ca.CodeGenerator("rows_fn", {"casadi_real": "double",
+                                                      "casadi_int": "long long",
+                                                      "prefix": f"fde{key[:12]}_cg"})  # fmt: skip
+                    ins = H.mx_in()
+                    cg.add(ca.Function(name, ins, H.call(ins)))
+                    cg.generate(str(tmp) + os.sep)
+                    compile_library([Path(tmp) / "rows_fn.c", ROWS_DRIVER], target, cc=cc,
+                                    cflags=(*CFLAGS, f"-DFDE_H={name}",
+                                            f"-DFDE_H_WORK={name}_work"))  # fmt: skip
+                LOAD_STATS["compiled"] += 1
+            else:
+                LOAD_STATS["cache_hits"] += 1
+            lib = ctypes.CDLL(str(target))
+            lib.fde_rows.restype = ctypes.c_int
+            vp, ll = ctypes.c_void_p, ctypes.c_longlong
+            lib.fde_rows.argtypes = [vp, vp, ll, ll, vp, vp, ll, ctypes.POINTER(ll)]
+            _LOADED[key] = lib
+    keep_p = params if params.size else np.zeros(1)
+
+    def rows(t_rows: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        tt = np.ascontiguousarray(t_rows, dtype=float).ravel()
+        YY = np.ascontiguousarray(Y, dtype=float)
+        if YY.shape != (tt.size, dim):
+            raise ValueError(f"Y: expected shape ({tt.size}, {dim}), got {YY.shape}")
+        out = np.empty((tt.size, k))
+        fail = ctypes.c_longlong(-1)
+        status = lib.fde_rows(tt.ctypes.data, YY.ctypes.data, tt.size, dim, keep_p.ctypes.data,
+                              out.ctypes.data, k, ctypes.byref(fail))  # fmt: skip
+        if status == 5:
+            raise MemoryError("compiled rows: the CasADi work vectors could not be allocated")
+        if status:
+            raise FdeInputError("f", f"expected the compiled output function to evaluate, "
+                                     f"got status {status} at row {fail.value}")  # fmt: skip
+        return out
+
+    rows.key = key  # type: ignore[attr-defined]
+    return rows
 
 
 def compiled_loop_or_reason(
     f: Callable, g: Callable | None, dim: int, *, delayed: bool, required: bool
-) -> ctypes.CDLL | str:
+) -> Loaded | str:
     """The loaded library, or (``required`` False) why the Python loop runs instead.
 
     With ``required`` (``engine="c"``) every reason is a :class:`FdeInputError` naming

@@ -16,6 +16,7 @@ same in the same order; the lag sums and the mode fold add in another order than
 from __future__ import annotations
 
 import ctypes
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -43,6 +44,7 @@ class _Data(ctypes.Structure):
         ("Yout", _P), ("every", _LL), ("n_steps", _LL), ("out_rows", _LL), ("last", _P),
         ("fmax", _P), ("work", _P), ("Yobs", _P),
         ("fail_m", _LL), ("fail_j", _LL), ("f_evals", _LL), ("g_evals", _LL), ("fail_v", _D),
+        ("params", _P),
     ]  # fmt: skip
 
 
@@ -69,10 +71,34 @@ def _as_vector(smp: Samples, k: int) -> Samples:
     return Samples(False, None, np.arange(k), smp.applied, smp.n_ok, smp.error, smp.vmax, source)
 
 
+#: Stencil blocks kept per process, keyed by the (cached, shared) Samples they come from: the
+#: cases of a campaign share d(t), τ(t) and the grid, hence every block (bounded in bytes).
+_STENCILS: OrderedDict = OrderedDict()
+STENCIL_CACHE_BYTES = 256 * 2**20
+_stencil_bytes = [0]
+
+
+def _cached_stencils(orig: Samples, smp: Samples, a: int, b: int, h: float, k: int, name: str,
+                     ring: int):  # fmt: skip
+    key = (id(orig), a, b, h, k, name, ring)
+    hit = _STENCILS.get(key)
+    if hit is not None and hit[0] is orig:
+        _STENCILS.move_to_end(key)
+        return hit[1]
+    tb = stencils(smp, a, b, h, k, np.arange(k), name, ring=ring)
+    size = sum(getattr(tb, f).nbytes for f in ("fi", "w", "s", "early", "zero"))
+    _STENCILS[key] = (orig, tb, size)  # orig held: its id is not reused while cached
+    _stencil_bytes[0] += size
+    while _stencil_bytes[0] > STENCIL_CACHE_BYTES and len(_STENCILS) > 1:
+        _stencil_bytes[0] -= _STENCILS.popitem(last=False)[1][2]
+    return tb
+
+
 class _Tables:
     """The stencils of one kind (delay or window) for the block holding a step."""
 
     def __init__(self, smp: Samples, k: int, name: str, aux) -> None:
+        self.orig = smp
         self.smp = _as_vector(smp, k)
         self.k, self.name, self.aux = k, name, aux
         self.tb = None
@@ -86,15 +112,15 @@ class _Tables:
         if tb is None or not tb.start <= m < tb.stop:
             self.smp.check(m)  # a bad value (or a failed call) at this step raises here
             a = m - m % self.block
-            tb = self.tb = stencils(
+            tb = self.tb = _cached_stencils(
+                self.orig,
                 self.smp,
                 a,
                 min(a + self.block, self.smp.n_ok),
                 self.aux.h,
                 self.k,
-                np.arange(self.k),
                 self.name,
-                ring=self.aux.nr,
+                self.aux.nr,
             )
         return tb
 
@@ -144,12 +170,15 @@ def _set_block(d: _Data, tabs: dict, m0: int, keep: list) -> int:
 
 
 def run(lib, hist, aux, out, N: int, h: float, bound: float, progress, stats: dict[str, Any],
-        *, a0, correctors: int) -> BlowUp | None:  # fmt: skip
-    """Steps 1..N in C (see the module doc); the Python loop's ``_run`` contract."""
+        *, a0, correctors: int, params=None) -> BlowUp | None:  # fmt: skip
+    """Steps 1..N in C (see the module doc); the Python loop's ``_run`` contract. ``params``:
+    the values of f's parameter input ``p`` (none: an empty ``p``)."""
     fn = lib.fde_run
     fn.restype, fn.argtypes = ctypes.c_int, [ctypes.POINTER(_Data), _LL, _LL]
     d = _Data()
     keep = _static(d, hist, aux, out, N, h, bound, a0, correctors)
+    pv = np.ascontiguousarray(np.asarray(params if params is not None else (), dtype=float))
+    d.params = _ptr(pv if pv.size else np.zeros(1), keep)
     tabs: dict[str, _Tables] = {}
     if aux is not None and aux.ds is not None:
         tabs["delay"] = _Tables(aux.ds, aux.Y.shape[1], "delay", aux)

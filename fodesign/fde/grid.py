@@ -17,6 +17,7 @@ of a per-step evaluation to the last bit); a step then only gathers and sums.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -171,6 +172,29 @@ def sample(
     N numbers per nonzero component); :meth:`Samples.rows` evaluates a block again when the
     step loop needs it (d and τ depend on t only, so the values are the same).
     """
+    token = getattr(fn, "cache_token", None)
+    if token is not None:  # the same d(t) or τ(t) on the same grid: the same samples
+        key = (token, h, n_rows, dim, name, policy, keep)
+        hit = _SAMPLES.get(key)
+        if hit is not None:
+            _SAMPLES.move_to_end(key)
+            return hit
+        out = _sample(fn, h, n_rows, dim, name, policy, keep=keep)
+        _SAMPLES[key] = out
+        while len(_SAMPLES) > _SAMPLES_SIZE:
+            _SAMPLES.popitem(last=False)
+        return out
+    return _sample(fn, h, n_rows, dim, name, policy, keep=keep)
+
+
+#: Samples kept per process for functions that carry a ``cache_token`` (the simulator's d(t)
+#: and τ(t) of a formulation): a campaign's cases share their grid.
+_SAMPLES: OrderedDict = OrderedDict()
+_SAMPLES_SIZE = 8
+
+
+def _sample(fn: Callable, h: float, n_rows: int, dim: int, name: str, policy: str, *,
+            keep: bool) -> Samples:  # fmt: skip
     grid = getattr(fn, "grid", None)
     scalar: bool | None = None
     vals: list[np.ndarray] = []

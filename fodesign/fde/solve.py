@@ -216,8 +216,9 @@ def solve(
         delay_is_y=delay is None and window is not None,
     )
     if lib is not None:
-        blow = _compiled.run(lib, hist, aux, out, N, h, opts.bound, progress, stats,
-                             a0=ctx.a0, correctors=opts.correctors)  # fmt: skip
+        blow = _compiled.run(lib.lib, hist, aux, out, N, h, opts.bound, progress, stats,
+                             a0=ctx.a0, correctors=opts.correctors,
+                             params=lib.params)  # fmt: skip
     else:
         blow = _run(meth.make_stepper(ctx), fe, hist, out, N, h, opts.bound, progress, stats)
     return _solution(meth, al, blow, hist, out, N, h, stats)
@@ -279,6 +280,8 @@ def _compiled_loop(opts: Options, f, g, dim: int, delayed: bool, stats: dict[str
         stats["engine_reason"] = lib
         return None
     stats["engine"] = "c"
+    stats["engine_key"] = lib.key
+    stats["engine_compiled"] = int(lib.built)
     return lib
 
 

@@ -7,6 +7,7 @@ are evaluated row-wise through :func:`map_rows`.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -56,11 +57,36 @@ class Buffered:
         return self.res
 
 
-def map_rows(fn: ca.Function, rows: Sequence[np.ndarray], out: int = 0) -> np.ndarray:
-    """Output ``out`` of ``fn`` at each row of its inputs ``rows[k]`` (T, nnz_k): (T, size)."""
+#: Mapped Functions kept per process: a campaign's cases share their formulation's Functions,
+#: and building a map costs more than evaluating it over a short run.
+_MAPS: OrderedDict[tuple, tuple[ca.Function, Buffered]] = OrderedDict()
+_MAPS_SIZE = 32
+
+
+def mapped(fn: ca.Function, n: int, fixed: tuple[int, ...] = ()) -> Buffered:
+    """``fn`` mapped over ``n`` columns (inputs ``fixed`` given once, not repeated), buffered
+    and kept per process for the same Function object."""
+    key = (id(fn), n, fixed)
+    hit = _MAPS.get(key)
+    if hit is not None and hit[0] is fn:
+        _MAPS.move_to_end(key)
+        return hit[1]
+    call = Buffered(fn.map("rows", "serial", n, list(fixed), []) if fixed else fn.map(n))
+    _MAPS[key] = (fn, call)
+    while len(_MAPS) > _MAPS_SIZE:
+        _MAPS.popitem(last=False)
+    return call
+
+
+def map_rows(fn: ca.Function, rows: Sequence[np.ndarray], out: int = 0,
+             fixed: Sequence[np.ndarray] = ()) -> np.ndarray:  # fmt: skip
+    """Output ``out`` of ``fn`` at each row of its inputs ``rows[k]`` (T, nnz_k): (T, size);
+    ``fixed`` are its last inputs, the same for every row (e.g. the parameters ``p``)."""
     T = len(rows[0])
     chunk = max(1, min(T, MAP_CHUNK))
-    call = Buffered(fn.map(chunk))
+    n_rows = len(rows)
+    call = mapped(fn, chunk, tuple(range(n_rows, n_rows + len(fixed))))
+    fixed = [np.ascontiguousarray(f, dtype=float).ravel() for f in fixed]
     res = np.empty((T, call.res[out].size // chunk))
     for a in range(0, T, chunk):
         b = min(T, a + chunk)
@@ -72,9 +98,9 @@ def map_rows(fn: ca.Function, rows: Sequence[np.ndarray], out: int = 0) -> np.nd
             else r[a:b]
             for r in rows
         ]
-        res[a:b] = call(*[np.ascontiguousarray(x).ravel() for x in args])[out].reshape(chunk, -1)[
-            : b - a
-        ]
+        res[a:b] = call(*[np.ascontiguousarray(x).ravel() for x in args], *fixed)[out].reshape(
+            chunk, -1
+        )[: b - a]
     return res
 
 
@@ -92,16 +118,14 @@ def time_function(fn: ca.Function, has: np.ndarray) -> Callable | None:
             cache["t"] = t
         return cache["v"]
 
-    maps: dict[int, Buffered] = {}
-
     def grid(ts: np.ndarray) -> np.ndarray:
         # column-major (dim, n) output = row-major (n, dim)
         n = len(ts)
-        if n not in maps:
-            maps[n] = Buffered(fn.map(n))
-        return maps[n](ts)[0].reshape(n, -1).copy()
+        return mapped(fn, n)(ts)[0].reshape(n, -1).copy()
 
     value.grid = grid  # type: ignore[attr-defined]  (fodesign.fde.solve looks for it)
+    # a function of t alone: the solver may reuse its samples on the same grid (fde.grid)
+    value.cache_token = (fn, has.tobytes())  # type: ignore[attr-defined]
     return value
 
 

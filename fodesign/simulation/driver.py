@@ -280,7 +280,7 @@ def _trajectory(scenario, loop, sol, name, options, wall) -> Trajectory:
         keep = np.append(keep, T - 1)
     t_s, Y_s = sol.t[keep], sol.y[keep]
     with np.errstate(all="ignore"):
-        U = loop.controls(t_s, Y_s)
+        U = loop.controls_fast(t_s, Y_s, compiled=sol.stats.get("engine") == "c")
     lay = layout_of(scenario)
     obs_err = None
     # the Laplacian of the mode active at each saved time; no observer in the loop for a

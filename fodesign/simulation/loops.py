@@ -60,6 +60,20 @@ class Loop:
     state_names: tuple[str, ...] = ()
     model: NetworkModel | None = None
     options: dict[str, Any] = field(default_factory=dict)
+    #: ``(casadi Function (t, y, p) -> u, p, Q, n)`` of ``controls``, for a compiled
+    #: evaluation on the saved rows of a compiled run (None: ``controls`` only).
+    controls_function: tuple | None = None
+
+    def controls_fast(self, t: np.ndarray, Y: np.ndarray, *, compiled: bool) -> np.ndarray:
+        """``controls(t, Y)``, compiled to C when ``compiled`` and :attr:`controls_function`
+        is known (the run's own loop was compiled, so a compiler works; cached per
+        formulation), else :attr:`controls`."""
+        if compiled and self.controls_function is not None and len(t):
+            from fodesign.fde.compiled_build import row_function
+
+            fn, p, q, n = self.controls_function
+            return row_function(fn, p)(t, Y).reshape(len(t), q, n)
+        return self.controls(t, Y)
 
 
 def _network_companions(model: NetworkModel):
@@ -94,32 +108,18 @@ def _gather(model: NetworkModel, t: np.ndarray, Y: np.ndarray, i: int) -> dict[s
 
 def _proposed_controls(scenario: Scenario, model: NetworkModel, callables=None):
     """``(t, Y) -> U`` of (9) over saved states: symbolic law mapped over T, or a loop."""
-    from fodesign.symbolic.controller import controller_law, follower_controller
-
     lay = model.layout
     q, n = lay.n_followers, lay.n_state
 
-    if callables is None and model.controls is not None:
+    if callables is None:
 
         def controls_mapped(t: np.ndarray, Y: np.ndarray) -> np.ndarray:
             # the network's mapped law (9): one call per block of rows, not Q per row
-            U = map_rows(model.controls, [np.asarray(t, dtype=float)[:, None], Y])
+            U = map_rows(model.formulation.controls, [np.asarray(t, dtype=float)[:, None], Y],
+                         fixed=[model.p])  # fmt: skip
             return U.reshape(len(t), q, n)
 
         return controls_mapped
-
-    if callables is None:
-        law = controller_law(scenario)
-        funs = [follower_controller(scenario, i, law=law) for i in range(q)]
-
-        def controls(t: np.ndarray, Y: np.ndarray) -> np.ndarray:
-            U = np.empty((len(t), q, n))
-            for i, fn in enumerate(funs):
-                cols = _gather(model, t, Y, i)
-                U[:, i, :] = map_rows(fn, [cols[k] for k in fn.name_in()], fn.name_out().index("u"))
-            return U
-
-        return controls
 
     def controls_loop(t: np.ndarray, Y: np.ndarray) -> np.ndarray:
         U = np.empty((len(t), q, n))
@@ -133,10 +133,13 @@ def _proposed_controls(scenario: Scenario, model: NetworkModel, callables=None):
     return controls_loop
 
 
-def _rhs_call(rhs: Buffered) -> Callable:
-    """``f(t, y, yd=y, z=0)`` of a buffered ``(t, y, y_delayed, z) -> dy`` Function, as a fresh
-    array; writes the inputs straight into its buffers (the solver calls it twice per step)."""
-    a_t, a_y, a_yd, a_z = rhs.args
+def _rhs_call(rhs: Buffered, p: np.ndarray) -> Callable:
+    """``f(t, y, yd=y, z=0)`` of a buffered ``(t, y, y_delayed, z, p) -> dy`` Function with the
+    parameters ``p`` set once, as a fresh array; writes the inputs straight into its buffers
+    (the solver calls it twice per step). ``f.casadi_function`` / ``f.casadi_params`` are what
+    the compiled loop takes: the Function of the formulation, the same for any numbers."""
+    a_t, a_y, a_yd, a_z, a_p = rhs.args
+    a_p[:] = p
     trigger, out = rhs.trigger, rhs.res[0]
 
     def f(t, y, yd=None, z=None):
@@ -149,18 +152,21 @@ def _rhs_call(rhs: Buffered) -> Callable:
 
     f.buffered = rhs  # type: ignore[attr-defined]  (the buffers must outlive the trigger)
     f.casadi_function = rhs.fn  # type: ignore[attr-defined]  (fodesign.fde's compiled loop)
+    f.casadi_params = np.array(p, dtype=float)  # type: ignore[attr-defined]
     return f
 
 
 def symbolic_loop(scenario: Scenario, model: NetworkModel, method: str) -> Loop:
     """The proposed controller's loop from the network's assembled right-hand side."""
-    f = _rhs_call(Buffered(model.rhs))
+    f = _rhs_call(Buffered(model.formulation.rhs), model.p)
     delay, window, g = _network_companions(model)
     jac = jacobian(model.jac_y, model.layout.size) if method == "trapezoid" else None
     return Loop(f=f, jac=jac, delay=delay, window=window, g=g, alpha=np.asarray(model.alpha),
                 y0=np.asarray(model.y0), n_physical=model.layout.n_physical,
                 controls=_proposed_controls(scenario, model), locate=_locator(model),
-                model=model)  # fmt: skip
+                model=model, controls_function=(model.formulation.controls, model.p,
+                                                model.layout.n_followers,
+                                                model.layout.n_state))  # fmt: skip
 
 
 def callable_loop(scenario: Scenario, model: NetworkModel, callables: Sequence[Callable],
@@ -204,7 +210,7 @@ def baseline_loop(scenario: Scenario, baseline, faults: bool, method: str) -> Lo
     from fodesign.baselines.base import baseline_network
 
     bm = baseline_network(scenario, baseline, faults=faults)
-    f = _rhs_call(Buffered(bm.rhs))
+    f = _rhs_call(Buffered(bm.formulation.rhs), bm.p)
     delay = time_function(bm.delay, bm.has_delay)
     window = time_function(bm.window, bm.has_window)
     g = vector_function(bm.g) if window is not None else None
@@ -212,11 +218,13 @@ def baseline_loop(scenario: Scenario, baseline, faults: bool, method: str) -> Lo
 
     def controls(t: np.ndarray, Y: np.ndarray) -> np.ndarray:
         lay = bm.layout
-        U = map_rows(bm.controls, [t[:, None], Y])
+        U = map_rows(bm.formulation.controls, [t[:, None], Y], fixed=[bm.p])
         return U.reshape(len(t), lay.n_followers, lay.n_state)
 
     return Loop(f=f, jac=jac, delay=delay, window=window, g=g, alpha=bm.alpha, y0=bm.y0,
                 n_physical=bm.layout.n_physical, controls=controls, locate=bm.locate,
                 state_names=bm.state_names,
                 options={"baseline": baseline.name,
-                         "baseline_parameters": dict(baseline.parameters)})  # fmt: skip
+                         "baseline_parameters": dict(baseline.parameters)},
+                controls_function=(bm.formulation.controls, bm.p, bm.layout.n_followers,
+                                   bm.layout.n_state))  # fmt: skip

@@ -41,7 +41,8 @@ def jobs(campaign: Campaign, indices: list[int]) -> list[dict]:
     opts = {"base_text": campaign.base_text, "t_end": campaign.t_end, "step": campaign.step,
             "method": campaign.method, "controller": campaign.controller,
             "faults": campaign.faults, "band": BAND, "transient": TRANSIENT,
-            "seed": campaign.seed, "samples": campaign.samples}  # fmt: skip
+            "seed": campaign.seed, "samples": campaign.samples, "history": campaign.history,
+            "engine": campaign.engine}  # fmt: skip
     out = []
     for i in indices:
         c = case_at(campaign, i, base=base)
@@ -333,9 +334,28 @@ def _close(client) -> None:
         pass
 
 
+def engine_summary(df: pd.DataFrame, camp: Campaign) -> dict:
+    """``run.json``'s ``engine``: the options asked for, which loops ran, how many distinct
+    formulations the cases compiled (``compiled_formulations``), how many cases reused a
+    compiled one (``cache_hits``) and how many built the network (``models_built``)."""
+    out = {"history": camp.history, "engine": camp.engine, "loop": [],
+           "compiled_formulations": 0, "cache_hits": 0, "models_built": 0}  # fmt: skip
+    if not len(df) or "engine" not in df:
+        return out
+    ran = df[df["engine"].astype(str) != ""]
+    out["loop"] = sorted(set(ran["engine"].astype(str)))
+    comp = ran[ran["engine"] == "c"]
+    built = comp["engine_compiled"].astype(bool)
+    out["compiled_formulations"] = int(comp.loc[built, "engine_key"].nunique())
+    out["cache_hits"] = int((~built).sum())
+    out["models_built"] = int(ran["model_built"].astype(bool).sum())
+    return out
+
+
 def _finish(camp, rows, store, out, info, summary: bool) -> pd.DataFrame:
     """Consolidate the folder and return this run's table (cases below ``cases_requested``)."""
     df = frame(list(rows.values()))
+    info["engine"] = engine_summary(df, camp)
     if len(df):
         hashes = df["scenario_sha256"] if "scenario_sha256" in df else [""] * len(df)
         info["scenario_hashes"]["cases"] = {

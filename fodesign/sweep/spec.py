@@ -48,7 +48,7 @@ from fodesign.scenario.load import parse_yaml, scenario_from_data, scenario_text
 BUILTIN_PACKAGE = "fodesign.sweep.builtin"
 TOP_KEYS = {
     "name", "description", "base", "t_end", "step", "method", "controller", "faults", "seed",
-    "cases", "vary", "grid", "samples", "summary",
+    "cases", "vary", "grid", "samples", "summary", "history", "engine",
 }  # fmt: skip
 DISTRIBUTIONS = ("uniform", "normal", "choice")
 #: Metrics a summary map may show (keys of :func:`fodesign.metrics.trajectory_metrics`).
@@ -90,6 +90,11 @@ class Campaign:
     metric: str = "rmse_after_transient"
     worst: int = 5
     samples: int = 10_000
+    #: The solver's history and where its loop runs (``fodesign simulate --history/--engine``);
+    #: by default the compiled loop with the soe history, which needs no rebuild or recompile
+    #: for cases that differ in numbers only (:mod:`fodesign.symbolic.parameters`).
+    history: str = "soe"
+    engine: str = "auto"
 
     @property
     def n_cells(self) -> int:
@@ -112,6 +117,7 @@ class Campaign:
             "controller": self.controller, "faults": self.faults, "seed": self.seed,
             "cases": self.cases, "vary": vary, "grid": {p: list(v) for p, v in self.grid},
             "samples": self.samples, "summary": {"metric": self.metric, "worst": self.worst},
+            "history": self.history, "engine": self.engine,
         }  # fmt: skip
 
     @property
@@ -405,6 +411,33 @@ def _leaf_sizes(base: dict, path: str, field: str) -> int | None:
     return sizes.pop()
 
 
+def _engine_options(d: Mapping, method: str) -> tuple[str, str]:
+    """``history`` and ``engine`` from the solver's registries; ``engine: c`` needs a working C
+    compiler, the soe history and pece (checked here: nothing runs or is written before)."""
+    from fodesign.fde import ENGINES, HISTORIES
+
+    history = d.get("history", "soe")
+    if history not in (*HISTORIES, "auto"):
+        raise ScenarioError("history", f"expected one of {[*HISTORIES, 'auto']}, got "
+                                       f"{echo(history)}")  # fmt: skip
+    engine = d.get("engine", "auto")
+    if engine not in ENGINES:
+        raise ScenarioError("engine", f"expected one of {list(ENGINES)}, got {echo(engine)}")
+    if engine == "c":
+        from fodesign.compiler import CodegenError, find_compiler
+
+        if method != "pece" or history != "soe":
+            got = f"method {method!r}, history {history!r}"
+            raise ScenarioError("engine", f"expected method 'pece' and history 'soe' for 'c', "
+                                          f"got {got}")  # fmt: skip
+        try:
+            find_compiler()
+        except CodegenError as exc:
+            raise ScenarioError("engine", f"expected a working C compiler for 'c', got: "
+                                          f"{str(exc).splitlines()[0]}") from None  # fmt: skip
+    return history, engine
+
+
 def _campaign_name(value: object) -> str:
     """Letters, digits, ``_`` and ``-`` (the built-in ``stability-map``)."""
     name(value.replace("-", "_") if isinstance(value, str) else value, "name")
@@ -434,6 +467,7 @@ def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
     faults = d.get("faults", True)
     if not isinstance(faults, bool):
         raise ScenarioError("faults", f"expected true or false, got {echo(faults)}")
+    history, engine = _engine_options(d, method)
     vary_raw, grid_raw = (_mapping(d.get(k) or {}, k) for k in ("vary", "grid"))
     vary = tuple((str(p), _distribution(v, f"vary.{p}", _leaf_sizes(base_data, str(p),
                                                                      f"vary.{p}")))
@@ -451,7 +485,8 @@ def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
         faults=faults, seed=integer(d.get("seed", 0), "seed", lo=0),
         cases=integer(d.get("cases", 1), "cases", lo=1), vary=vary, grid=grid, metric=metric,
         worst=integer(summary.get("worst", 5), "summary.worst", lo=0, hi=100),
-        samples=integer(d.get("samples", 10_000), "samples", lo=2),
+        samples=integer(d.get("samples", 10_000), "samples", lo=2), history=history,
+        engine=engine,
     )  # fmt: skip
     if camp.n_cases > MAX_CASES:
         raise ScenarioError("cases", f"expected at most {MAX_CASES} cases (cases x grid "

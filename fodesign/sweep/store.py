@@ -108,8 +108,11 @@ class CaseStore:
         return df
 
 
+#: Yes/no columns (JSON true/false in the case files).
+_BOOLS = ("success", "engine_compiled", "model_built")
 #: Columns that hold text even when it reads "inf" or "nan" (messages, names).
-_TEXT = {"status", "message", "blowup_agent", "blowup_variable", "scenario_sha256"}
+_TEXT = {"status", "message", "blowup_agent", "blowup_variable", "scenario_sha256", "engine",
+         "engine_key"}  # fmt: skip
 
 
 def frame(rows: list[dict]) -> pd.DataFrame:
@@ -128,8 +131,8 @@ def frame(rows: list[dict]) -> pd.DataFrame:
         vals = df[col]
         if col in ("case", "draw", "seed", "variant"):
             df[col] = vals.astype("int64")
-        elif col == "success":
-            df[col] = vals.astype(bool)
+        elif col in _BOOLS:
+            df[col] = vals.fillna(False).astype(bool)
         elif col in _TEXT:
             df[col] = vals.fillna("").astype(str)
         elif all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals):

@@ -3,9 +3,12 @@
 The function :func:`run_case` is what the scheduler ships; it imports the simulator lazily, so
 a worker process pays the import once. Per worker process, the base scenario's parsed YAML is
 cached by its text (:func:`fodesign.sweep.draw.base_data`); sympy's expression cache makes the
-repeated validation of a variant cheap, and the CasADi network is rebuilt per case (its numbers
--- gains, fault values -- are compiled into the Functions; ``benchmarks/bench_sweep.py``
-measures that set-up share).
+repeated validation of a variant cheap. The CasADi network takes the case's numbers as
+parameters (:mod:`fodesign.symbolic.parameters`): a worker builds it once per formulation and
+the machine compiles its loop once per formulation (the cache, shared by the workers), so cases
+that vary gains, fault values or initial states only bind new numbers. Each row says which
+loop ran (``engine``), its formulation (``engine_key``) and whether the case compiled it
+(``engine_compiled``) or built the network (``model_built``).
 """
 
 from __future__ import annotations
@@ -46,7 +49,9 @@ def _row(job: dict) -> dict:
            **job["parameters"], "status": "error", "message": "", "success": False,
            "blowup_time": math.nan, "blowup_agent": "", "blowup_variable": "",
            "t_last": math.nan, **{m: math.nan for m in METRICS},
-           "wall_s": math.nan, "solver_s": math.nan, "scenario_sha256": ""}  # fmt: skip
+           "wall_s": math.nan, "solver_s": math.nan, "scenario_sha256": "",
+           "engine": "", "engine_key": "", "engine_compiled": False,
+           "model_built": False}  # fmt: skip
     return row
 
 
@@ -73,14 +78,21 @@ def run_case(job: dict) -> dict:
     try:
         import fodesign
         from fodesign.scenario.load import scenario_from_data
+        from fodesign.symbolic.network import BUILD_STATS
 
         data = variant_data(job)
         row["scenario_sha256"] = scenario_sha256(data)
         scenario = scenario_from_data(data)
         every = save_every(job["t_end"], job["step"], job["samples"])
+        built = BUILD_STATS["built"]
         traj = fodesign.simulate(scenario, controller=job["controller"], faults=job["faults"],
                                  t_end=job["t_end"], step=job["step"], method=job["method"],
-                                 save_every=every)  # fmt: skip
+                                 save_every=every, history=job.get("history", "fft"),
+                                 engine=job.get("engine", "python"))  # fmt: skip
+        stats = traj.options.get("solver_stats", {})
+        row.update(engine=str(stats.get("engine", "")), engine_key=str(stats.get("engine_key", "")),
+                   engine_compiled=bool(stats.get("engine_compiled", 0)),
+                   model_built=BUILD_STATS["built"] > built)  # fmt: skip
         row["solver_s"] = float(traj.wall_time)
         row["t_last"] = float(traj.t[-1])
         if traj.blowup is not None:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import sympy as sp
 
 from fodesign.scenario.expr import state_symbols, t, to_casadi
 from fodesign.scenario.model import FaultWindow, Follower, Leader, Scenario
@@ -30,45 +31,61 @@ def _index(scenario: Scenario, i: object, kind: str) -> int:
     return int(i)
 
 
-def fault_expression(faults: tuple[FaultWindow, ...], tt, u):
-    """``u^F`` of (4) for a CasADi time ``tt`` and input column ``u`` (docs gap 11)."""
+def fault_expression(faults: tuple[FaultWindow, ...], tt, u, theta=None):
+    """``u^F`` of (4) for a CasADi time ``tt`` and input column ``u`` (docs gap 11).
+
+    ``theta`` (optional): the windows' numbers as CasADi entries -- per window ``start``,
+    ``end``, ``effectiveness`` and each bias component that is a number, as laid out by
+    :func:`fodesign.symbolic.parameters.parameter_layout` -- used in place of the values.
+    """
     n = u.shape[0]
     eff = 1.0
     bias = [0.0] * n
+    pos = 0
     for w in faults:
-        active = tt >= w.start
-        if np.isfinite(w.end):
-            active = ca.logic_and(active, tt <= w.end)
-        eff = eff * ca.if_else(active, w.effectiveness, 1.0)
+        if theta is None:
+            start, end, effectiveness = w.start, w.end, w.effectiveness
+        else:
+            start, end, effectiveness = theta[pos], theta[pos + 1], theta[pos + 2]
+            pos += 3
+        active = tt >= start
+        if theta is not None or np.isfinite(w.end):
+            active = ca.logic_and(active, tt <= end)  # an end of inf stays inf in p
+        eff = eff * ca.if_else(active, effectiveness, 1.0)
         for k in range(n):
             b = w.bias[k]
-            if b != 0:
+            if theta is not None and sp.sympify(b).is_Number:
+                bias[k] = bias[k] + ca.if_else(active, theta[pos], 0.0)
+                pos += 1
+            elif b != 0:
                 # if_else, not active*b: a bias that is not finite outside its window stays masked
                 bias[k] = bias[k] + ca.if_else(active, to_casadi(b, {t: tt}), 0.0)
     return eff * u + ca.vertcat(*bias)
 
 
-def plant_expression(follower: Follower, tt, s, s_delayed, z, u, *, faults: bool = True):
+def plant_expression(follower: Follower, tt, s, s_delayed, z, u, *, faults: bool = True,
+                     theta=None):  # fmt: skip
     """Right-hand side of ``follower``'s plant as a CasADi column: the plant object's
-    :meth:`~fodesign.scenario.plants.Plant.casadi_rhs` with the actuator ``u^F`` of (4)."""
-    u_f = fault_expression(follower.faults, tt, u) if faults else u
+    :meth:`~fodesign.scenario.plants.Plant.casadi_rhs` with the actuator ``u^F`` of (4)
+    (``theta``: the fault numbers as entries, :func:`fault_expression`)."""
+    u_f = fault_expression(follower.faults, tt, u, theta) if faults else u
     return follower.plant.casadi_rhs(tt, s, s_delayed, z, u_f)
 
 
 def plant_function(
-    follower: Follower, n: int, *, faults: bool = True, name: str = ""
+    follower: Follower, n: int, *, faults: bool = True, name: str = "", n_theta: int | None = None
 ) -> ca.Function:
-    """``casadi.Function`` ``(t, s, s_delayed, z, u) -> ds`` of one follower."""
+    """``casadi.Function`` ``(t, s, s_delayed, z, u) -> ds`` of one follower; with ``n_theta``
+    a sixth input ``theta`` holds its ``n_theta`` fault numbers (:func:`fault_expression`)."""
     tt = ca.SX.sym("t")
     s, sd, z, u = (ca.SX.sym(nm, n) for nm in ("s", "s_delayed", "z", "u"))
-    ds = plant_expression(follower, tt, s, sd, z, u, faults=faults)
-    return ca.Function(
-        name or f"plant_{follower.name}",
-        [tt, s, sd, z, u],
-        [ds],
-        ["t", "s", "s_delayed", "z", "u"],
-        ["ds"],
-    )
+    ins, names = [tt, s, sd, z, u], ["t", "s", "s_delayed", "z", "u"]
+    theta = None
+    if n_theta is not None:
+        theta = ca.SX.sym("theta", n_theta)
+        ins, names = [*ins, theta], [*names, "theta"]
+    ds = plant_expression(follower, tt, s, sd, z, u, faults=faults, theta=theta)
+    return ca.Function(name or f"plant_{follower.name}", ins, [ds], names, ["ds"])
 
 
 def follower_plant(scenario: Scenario, i: int, *, faults: bool = True) -> ca.Function:

@@ -33,6 +33,7 @@ import numpy as np
 from fodesign.scenario.model import Scenario
 from fodesign.symbolic.agents import _index
 from fodesign.symbolic.fuzzy import fuzzy_basis
+from fodesign.symbolic.parameters import CONTROLLER_CONSTANTS
 
 #: Named inputs of :func:`follower_controller`, in order.
 CONTROLLER_INPUTS = (
@@ -102,7 +103,8 @@ def projection_expression(xi, update, *, bound: float, tolerance: float):
     ``xi (xi^T y) / |xi|^2 * g(xi)``. It removes all of the outward part of ``y`` at
     ``|xi| = xi_M sqrt(1 + eps_xi)`` (``g = 1``), so ``|xi|`` cannot leave that ball.
     """
-    bound, tolerance = float(bound), float(tolerance)
+    if not isinstance(bound, ca.SX):
+        bound, tolerance = float(bound), float(tolerance)
     sq = ca.sumsqr(xi)
     g = (sq - bound * bound) / (tolerance * bound * bound)
     inner = ca.dot(xi, update)
@@ -117,8 +119,24 @@ def controller_law(scenario: Scenario) -> ca.Function:
     Inputs ``s, obs, beta, mu, n_hat, m_hat, xi_lower, xi_upper, obs_err, gamma`` (``gamma``:
     the 8 values gamma1..gamma8 of one follower), outputs as :data:`CONTROLLER_OUTPUTS`.
     Scenario-wide constants (fuzzy sets, sign, projection, leakage) are built in. The network
-    maps this one Function over all followers; :func:`follower_controller` wraps it per follower.
+    maps :func:`parametric_law` instead; :func:`follower_controller` wraps this one per follower
+    (the generated C controller keeps its numbers as constants).
     """
+    c = scenario.controller
+    return _law(scenario, [float(getattr(c, k)) for k in CONTROLLER_CONSTANTS])
+
+
+def parametric_law(scenario: Scenario) -> ca.Function:
+    """:func:`controller_law` with the scenario-wide constants as a last input ``constants``
+    (:data:`~fodesign.symbolic.parameters.CONTROLLER_CONSTANTS`: ``sign_k``, ``leakage``,
+    ``projection_bound``, ``projection_tolerance``), so the network's Functions take them as
+    numbers (:mod:`fodesign.symbolic.parameters`)."""
+    return _law(scenario, ca.SX.sym("constants", len(CONTROLLER_CONSTANTS)))
+
+
+def _law(scenario: Scenario, constants) -> ca.Function:
+    """The law of :func:`controller_law`; ``constants`` floats (built in) or an SX vector (an
+    input)."""
     n = scenario.n_state
     fz, c = scenario.fuzzy, scenario.controller
     nr = fz.n_rules
@@ -126,23 +144,25 @@ def controller_law(scenario: Scenario) -> ca.Function:
     beta, mu, n_hat, m_hat = (ca.SX.sym(nm) for nm in ("beta", "mu", "n_hat", "m_hat"))
     xi_l, xi_u = ca.SX.sym("xi_lower", nr * n), ca.SX.sym("xi_upper", nr * n)
     gamma = ca.SX.sym("gamma", 8)
+    symbolic = isinstance(constants, ca.SX)
+    sign_k, leak, bound, tol = (constants[k] for k in range(len(CONTROLLER_CONSTANTS)))
 
     e = s - obs  # tracking error, eps-tilde of (9)
     lower, upper = fuzzy_basis(fz, s)
-    sg_e = sign_expression(e, kind=c.sign, k=c.sign_k)
-    sg_y = sign_expression(obs_err, kind=c.sign, k=c.sign_k)
+    sg_e = sign_expression(e, kind=c.sign, k=sign_k)
+    sg_y = sign_expression(obs_err, kind=c.sign, k=sign_k)
     # column-major reshape of the row-major (nr, n) matrix is its transpose Xi^T (n, nr)
     xl_t, xu_t = ca.reshape(xi_l, n, nr), ca.reshape(xi_u, n, nr)
     d_obs = -sg_y * m_hat - mu * obs_err
     u = -beta * e - ca.mtimes(xl_t, lower) - ca.mtimes(xu_t, upper) - sg_e * n_hat + d_obs
 
-    leak = float(c.leakage)
-
     def leakage(rate, p):
-        # a frozen law (rate 0) has no leakage either; leak == 0 keeps the paper's expression
-        return leak * p if leak == 0 else leak * p * (rate != 0)
+        # a frozen law (rate 0) has no leakage either; a built-in 0 keeps the paper's expression
+        if not symbolic and float(leak) == 0:
+            return 0.0 * p
+        return leak * p * (rate != 0)
 
-    proj = {"bound": c.projection_bound, "tolerance": c.projection_tolerance}
+    proj = {"bound": bound, "tolerance": tol}
     # row-major flat of L e^T (nr, n) = column-major flat of e L^T (n, nr)
     upd_l = gamma[4] * ca.vec(ca.mtimes(e, lower.T))
     upd_u = gamma[5] * ca.vec(ca.mtimes(e, upper.T))
@@ -156,13 +176,11 @@ def controller_law(scenario: Scenario) -> ca.Function:
         projection_expression(xi_l, upd_l, **proj),
         projection_expression(xi_u, upd_u, **proj),
     ]
-    return ca.Function(
-        "controller_law",
-        [s, obs, beta, mu, n_hat, m_hat, xi_l, xi_u, obs_err, gamma],
-        outs,
-        list(LAW_INPUTS),
-        list(CONTROLLER_OUTPUTS),
-    )
+    ins = [s, obs, beta, mu, n_hat, m_hat, xi_l, xi_u, obs_err, gamma]
+    names = list(LAW_INPUTS)
+    if symbolic:
+        ins, names = [*ins, constants], [*names, "constants"]
+    return ca.Function("controller_law", ins, outs, names, list(CONTROLLER_OUTPUTS))
 
 
 def observer_error_expression(obs, obs_neighbors, leaders, nb: Neighbors):

@@ -50,6 +50,8 @@ simulator in a loop should pass ``casadi.DM`` or use ``Function.buffer()``.
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -65,71 +67,142 @@ from fodesign.scenario.plants import value_key
 from fodesign.symbolic.agents import integrand_function, leader_function, plant_function
 from fodesign.symbolic.controller import (
     Neighbors,
-    controller_law,
     in_neighbors,
+    parametric_law,
 )
 from fodesign.symbolic.layout import ADAPTIVE_VARIABLES, Layout, layout_of
+from fodesign.symbolic.parameters import (
+    CONTROLLER_CONSTANTS,
+    ParameterLayout,
+    formulation_key,
+    numeric_bias,
+    parameter_layout,
+)
 
 
 @dataclass(frozen=True, eq=False)
-class NetworkModel:
-    """Closed-loop model of a scenario, ready for the fractional solver.
+class Formulation:
+    """A scenario's closed loop with its numbers as the parameter vector ``p``
+    (:mod:`fodesign.symbolic.parameters`): built once per :attr:`key`, bound to any scenario of
+    the same structure by :meth:`bind`.
 
     Attributes
     ----------
-    layout : Layout
-        Where each agent's states sit in ``y``.
+    key : str
+        :func:`~fodesign.symbolic.parameters.formulation_key` of the structure.
+    parameters : ParameterLayout
+        Where each number sits in ``p``.
     rhs : casadi.Function
-        ``(t, y, y_delayed, z) -> dy``: ``D^alpha y``, all of (4)-(6), (9), (15)-(17).
+        ``(t, y, y_delayed, z, p) -> dy``.
     rhs_plant : casadi.Function
-        Open variant ``(t, y, y_delayed, z, u) -> dy_plant`` with ``u`` the ``Q n`` stacked
-        control inputs (follower-major): the first ``layout.n_physical`` entries of ``dy``
-        (plants and leaders). See :meth:`controller_args` and :meth:`assemble`.
-    g : casadi.Function
-        ``y -> G(y)``: ``g_i2(s_i)`` in follower ``i``'s plant slots, 0 elsewhere.
-    delay, window : casadi.Function
-        ``t -> d(t)`` and ``t -> tau(t)``, length ``N``; ``d_i(t)``, ``tau_i(t)`` in follower
-        ``i``'s plant slots, 0 elsewhere (raw expressions: a negative window is the
-        simulator's policy, docs gap 14).
-    has_delay, has_window : ndarray of bool
-        Components whose delay / window expression is not identically 0.
-    alpha : ndarray
-        Fractional order per component (followers' observers and adaptive laws use the
-        follower's order, docs gap 7).
-    y0 : ndarray
-        Initial state: plants, leaders, observers, adaptive initial values.
-    neighbors : tuple of Neighbors
-        In-neighbours of each follower (the order of ``obs_neighbors`` and ``leaders``).
-    faults : bool
-        Whether actuator faults are applied.
+        ``(t, y, y_delayed, z, u, p) -> dy_plant`` (the open model).
     controls : casadi.Function
-        ``(t, y) -> u``: the ``Q n`` stacked control inputs of (9) (follower-major), from the
-        same mapped law as ``rhs`` (one mapped call over saved rows instead of ``Q``).
+        ``(t, y, p) -> u``.
+    g, delay, window, has_delay, has_window, neighbors, faults, layout
+        As in :class:`NetworkModel` (no numbers of ``p`` in them).
     """
 
+    key: str
     layout: Layout
+    parameters: ParameterLayout
     rhs: ca.Function
     rhs_plant: ca.Function
+    controls: ca.Function
     g: ca.Function
     delay: ca.Function
     window: ca.Function
     has_delay: np.ndarray
     has_window: np.ndarray
-    alpha: np.ndarray
-    y0: np.ndarray
     neighbors: tuple[Neighbors, ...]
     faults: bool
     _symbols: tuple = field(repr=False, default=())
-    controls: ca.Function | None = None
 
     @cached_property
     def jac_y(self) -> ca.Function:
-        """``(t, y, y_delayed, z) -> d rhs / d y`` (sparse ``N x N``), built on first use."""
-        tt, y, yd, z, dy = self._symbols
-        jac = ca.jacobian(dy, y)
-        f = ca.Function("network_jac_y", [tt, y, yd, z], [jac], ["t", "y", "y_delayed", "z"],
-                        ["jac_y"])  # fmt: skip
+        """``(t, y, y_delayed, z, p) -> d rhs / d y`` (sparse ``N x N``), built on first use."""
+        tt, y, yd, z, p, dy = self._symbols
+        f = ca.Function("network_jac_y", [tt, y, yd, z, p], [ca.jacobian(dy, y)],
+                        ["t", "y", "y_delayed", "z", "p"], ["jac_y"])  # fmt: skip
         return f.expand() if self.rhs.is_a("SXFunction") else f
+
+    def bind(self, scenario: Scenario) -> NetworkModel:
+        """The model of ``scenario`` (same structure, :attr:`key`): its ``p``, ``y0``, ``alpha``."""
+        alpha, y0 = _orders_and_initial(scenario, self.layout)
+        return NetworkModel(formulation=self, p=self.parameters.values(scenario), alpha=alpha,
+                            y0=y0)  # fmt: skip
+
+
+def bind_parameters(fn: ca.Function, p: np.ndarray, name: str) -> ca.Function:
+    """``fn`` with its last input ``p`` fixed (the signature of the public API without ``p``);
+    an SX Function stays one (its graph copied with ``p`` folded in)."""
+    sx = fn.is_a("SXFunction")
+    ins = (fn.sx_in() if sx else fn.mx_in())[:-1]
+    const = ca.SX(ca.DM(p)) if sx else ca.DM(p)
+    return ca.Function(name, ins, fn.call([*ins, const]), fn.name_in()[:-1], fn.name_out())
+
+
+@dataclass(frozen=True, eq=False)
+class NetworkModel:
+    """Closed-loop model of a scenario, ready for the fractional solver: a
+    :class:`Formulation` bound to the scenario's numbers ``p``.
+
+    Attributes
+    ----------
+    formulation : Formulation
+        The Functions with ``p`` as their last input (shared by every scenario of its key).
+    p : ndarray
+        The scenario's numbers (:mod:`fodesign.symbolic.parameters`).
+    alpha : ndarray
+        Fractional order per component (followers' observers and adaptive laws use the
+        follower's order, docs gap 7).
+    y0 : ndarray
+        Initial state: plants, leaders, observers, adaptive initial values.
+
+    The bound Functions (built on first use; the simulator calls the formulation's):
+
+    - ``rhs``: ``(t, y, y_delayed, z) -> dy``, ``D^alpha y``, all of (4)-(6), (9), (15)-(17);
+    - ``rhs_plant``: ``(t, y, y_delayed, z, u) -> dy_plant`` with ``u`` the ``Q n`` stacked
+      control inputs (follower-major): the first ``layout.n_physical`` entries of ``dy``
+      (plants and leaders). See :meth:`controller_args` and :meth:`assemble`;
+    - ``controls``: ``(t, y) -> u``, the ``Q n`` stacked inputs of (9);
+    - ``jac_y``: ``(t, y, y_delayed, z) -> d rhs / d y``.
+
+    And from the formulation: ``layout``; ``g`` (``y -> G(y)``: ``g_i2(s_i)`` in follower
+    ``i``'s plant slots, 0 elsewhere); ``delay``, ``window`` (``t -> d(t)``, ``t -> tau(t)``
+    per component, 0 where a component has none; a negative window is the simulator's policy,
+    docs gap 14); ``has_delay``, ``has_window``; ``neighbors`` (in-neighbours of each follower,
+    the order of ``obs_neighbors`` and ``leaders``); ``faults``.
+    """
+
+    formulation: Formulation
+    p: np.ndarray
+    alpha: np.ndarray
+    y0: np.ndarray
+
+    layout = property(lambda self: self.formulation.layout)
+    g = property(lambda self: self.formulation.g)
+    delay = property(lambda self: self.formulation.delay)
+    window = property(lambda self: self.formulation.window)
+    has_delay = property(lambda self: self.formulation.has_delay)
+    has_window = property(lambda self: self.formulation.has_window)
+    neighbors = property(lambda self: self.formulation.neighbors)
+    faults = property(lambda self: self.formulation.faults)
+
+    @cached_property
+    def rhs(self) -> ca.Function:
+        return bind_parameters(self.formulation.rhs, self.p, "network_rhs")
+
+    @cached_property
+    def rhs_plant(self) -> ca.Function:
+        return bind_parameters(self.formulation.rhs_plant, self.p, "network_rhs_plant")
+
+    @cached_property
+    def controls(self) -> ca.Function:
+        return bind_parameters(self.formulation.controls, self.p, "network_controls")
+
+    @cached_property
+    def jac_y(self) -> ca.Function:
+        return bind_parameters(self.formulation.jac_y, self.p, "network_jac_y")
 
     def controller_args(self, t: float, y: np.ndarray, i: int) -> dict[str, np.ndarray]:
         """Inputs of ``follower_controller(scenario, i)`` read from the flat state ``y``.
@@ -177,8 +250,12 @@ class NetworkModel:
 def _follower_key(f: Follower, faults: bool) -> tuple:
     """Identity of everything that enters a follower's plant Function: the *whole* plant value
     (:meth:`~fodesign.scenario.plants.Plant.key`, every field), its state size and, when
-    applied, its fault windows. Followers with equal keys share one mapped Function."""
-    return (f.plant.key(), f.n_state, faults, value_key(f.faults) if faults else ())
+    applied, the structure of its fault windows (their numbers are ``theta``, a column of
+    ``p``). Followers with equal keys share one mapped Function."""
+    if not faults:
+        return (f.plant.key(), f.n_state, False)
+    biases = tuple(tuple(None if numeric_bias(b) else b for b in w.bias) for w in f.faults)
+    return (f.plant.key(), f.n_state, True, value_key(biases))
 
 
 def _groups(keys: Sequence[tuple]) -> list[tuple[tuple, list[int]]]:
@@ -188,15 +265,18 @@ def _groups(keys: Sequence[tuple]) -> list[tuple[tuple, list[int]]]:
     return list(out.items())
 
 
-def _map_columns(groups, functions, args, total: int):
+def _map_columns(groups, functions, args, total: int, per_group=None):
     """Apply ``functions[g]`` mapped over column groups, restoring the original column order.
 
     ``args`` are MX arguments: matrices with ``total`` columns are sliced by group, anything
-    else (e.g. the scalar ``t``) is broadcast to every call.
+    else (e.g. the scalar ``t``) is broadcast to every call; ``per_group[g]`` (optional) is a
+    last argument of group ``g`` with one column per member.
     """
     pieces, order = [], []
-    for (_, idx), fn in zip(groups, functions, strict=True):
+    for g, ((_, idx), fn) in enumerate(zip(groups, functions, strict=True)):
         sub = [a[:, idx] if a.size2() == total and len(idx) < total else a for a in args]
+        if per_group is not None:
+            sub.append(per_group[g])
         fmap = fn.map(len(idx)) if len(idx) > 1 else fn
         pieces.append(fmap(*sub))
         order.extend(idx)
@@ -313,8 +393,21 @@ def _leader_information(scenario: Scenario, O, V, Ytil):
     return ca.mtimes(V, _sparse_dm(xi).T), ca.MX(*Ytil.shape)
 
 
+#: Formulations kept per process (a campaign worker reuses its models across cases).
+FORMULATION_CACHE_SIZE = 8
+_FORMULATIONS: OrderedDict[str, Formulation] = OrderedDict()
+_LOCK = threading.Lock()
+#: How many formulations this process built and how many builds a cached one saved.
+BUILD_STATS = {"built": 0, "reused": 0}
+
+
 def build_network(scenario: Scenario, *, faults: bool = True, expand: bool = False) -> NetworkModel:
     """Assemble the closed-loop model of all agents (eqs. (4)-(7), (9), (15)-(17)).
+
+    The Functions are those of the scenario's :class:`Formulation` (built once per
+    :func:`~fodesign.symbolic.parameters.formulation_key` and process, a bounded LRU),
+    bound to its numbers: a scenario that differs from an earlier one in numbers only
+    (gains, fault values, initial states) rebuilds nothing.
 
     Parameters
     ----------
@@ -329,19 +422,47 @@ def build_network(scenario: Scenario, *, faults: bool = True, expand: bool = Fal
     -------
     NetworkModel
     """
+    return formulation(scenario, faults=faults, expand=expand).bind(scenario)
+
+
+def formulation(scenario: Scenario, *, faults: bool = True, expand: bool = False) -> Formulation:
+    """The :class:`Formulation` of ``scenario``'s structure, from this process's cache or
+    built (:func:`build_formulation`)."""
+    key = formulation_key(scenario, faults=faults, extra=("network", bool(expand)))
+    with _LOCK:
+        hit = _FORMULATIONS.get(key)
+        if hit is not None:
+            _FORMULATIONS.move_to_end(key)
+            BUILD_STATS["reused"] += 1
+            return hit
+    built = build_formulation(scenario, faults=faults, expand=expand, key=key)
+    with _LOCK:
+        _FORMULATIONS[key] = built
+        while len(_FORMULATIONS) > FORMULATION_CACHE_SIZE:
+            _FORMULATIONS.popitem(last=False)
+        BUILD_STATS["built"] += 1
+    return built
+
+
+def build_formulation(
+    scenario: Scenario, *, faults: bool = True, expand: bool = False, key: str = ""
+) -> Formulation:
+    """Build the Functions of ``scenario``'s structure with its numbers as ``p`` (no cache)."""
     lay = layout_of(scenario)
     q, r, n, nr = lay.n_followers, lay.n_leaders, lay.n_state, lay.n_rules
-    p, big = lay.n_adaptive, lay.size
+    p_len, big = lay.n_adaptive, lay.size
     neighbors = tuple(in_neighbors(scenario, i) for i in range(q))
+    par = parameter_layout(scenario, faults=faults)
 
     tt = ca.MX.sym("t")
     y, yd, z = ca.MX.sym("y", big), ca.MX.sym("y_delayed", big), ca.MX.sym("z", big)
     u_in = ca.MX.sym("u", q * n)
+    pv = ca.MX.sym("p", par.size)
 
     S = ca.reshape(y[: q * n], n, q)
     V = ca.reshape(y[lay.leader_offset : lay.observer_offset], n, r)
     O = ca.reshape(y[lay.observer_offset : lay.adaptive_offset], n, q)
-    P = ca.reshape(y[lay.adaptive_offset :], p, q)
+    P = ca.reshape(y[lay.adaptive_offset :], p_len, q)
     Sd = ca.reshape(yd[: q * n], n, q)
     Z = ca.reshape(z[: q * n], n, q)
 
@@ -350,19 +471,26 @@ def build_network(scenario: Scenario, *, faults: bool = True, expand: bool = Fal
     Ytil = ca.mtimes(O, om1.T) + ca.mtimes(V, om2.T)
 
     rn = nr * n
-    law = controller_law(scenario).map(q) if q > 1 else controller_law(scenario)
-    gamma = ca.DM(np.asarray(scenario.controller.gamma, dtype=float).T)
+    law = parametric_law(scenario)
+    law = law.map(q) if q > 1 else law
+    gamma = ca.reshape(pv[par.gamma], 8, q)  # column i: follower i's gamma1..gamma8
+    constants = pv[: len(CONTROLLER_CONSTANTS)]
     ups, ytil = _leader_information(scenario, O, V, Ytil)
     U, dO, dB, dMu, dN, dM, dXl, dXu = law(
-        S, ups, P[0, :], P[1, :], P[2, :], P[3, :], P[4 : 4 + rn, :], P[4 + rn :, :], ytil, gamma
-    )
+        S, ups, P[0, :], P[1, :], P[2, :], P[3, :], P[4 : 4 + rn, :], P[4 + rn :, :], ytil, gamma,
+        constants,
+    )  # fmt: skip
 
-    # plants, grouped by identical models so a group shares one mapped SX Function
+    # plants, grouped by identical structure so a group shares one mapped SX Function; each
+    # follower's fault numbers are its column of theta
     pgroups = _groups([_follower_key(f, faults) for f in scenario.followers])
     pfuns = [
-        plant_function(scenario.followers[idx[0]], n, faults=faults, name=f"plant_model{g}")
+        plant_function(scenario.followers[idx[0]], n, faults=faults, name=f"plant_model{g}",
+                       n_theta=len(par.faults[idx[0]]))
         for g, (_, idx) in enumerate(pgroups)
-    ]
+    ]  # fmt: skip
+    theta = [ca.horzcat(*[pv[list(par.faults[i])] if par.faults[i] else ca.MX(0, 1)
+                          for i in idx]) for _, idx in pgroups]  # fmt: skip
     lgroups = _groups([ld.dynamics for ld in scenario.leaders])
     lfuns = [
         leader_function(scenario.leaders[idx[0]], n, name=f"leader_model{g}")
@@ -371,7 +499,7 @@ def build_network(scenario: Scenario, *, faults: bool = True, expand: bool = Fal
     dV = _map_columns(lgroups, lfuns, [tt, V], r)
 
     def plants(u_mat):
-        return _map_columns(pgroups, pfuns, [tt, S, Sd, Z, u_mat], q)
+        return _map_columns(pgroups, pfuns, [tt, S, Sd, Z, u_mat], q, per_group=theta)
 
     dS = plants(U)
     dy = ca.vertcat(
@@ -380,10 +508,9 @@ def build_network(scenario: Scenario, *, faults: bool = True, expand: bool = Fal
     dy_open = ca.vertcat(ca.vec(plants(ca.reshape(u_in, n, q))), ca.vec(dV))
 
     names = ["t", "y", "y_delayed", "z"]
-    rhs = ca.Function("network_rhs", [tt, y, yd, z], [dy], names, ["dy"])
-    rhs_plant = ca.Function(
-        "network_rhs_plant", [tt, y, yd, z, u_in], [dy_open], [*names, "u"], ["dy_plant"]
-    )
+    rhs = ca.Function("network_rhs_p", [tt, y, yd, z, pv], [dy], [*names, "p"], ["dy"])
+    rhs_plant = ca.Function("network_rhs_plant_p", [tt, y, yd, z, u_in, pv], [dy_open],
+                            [*names, "u", "p"], ["dy_plant"])  # fmt: skip
 
     # distributed-delay integrands G(y): g_i2 in the plant slots
     igroups = _groups([f.plant.integrand(n) for f in scenario.followers])
@@ -397,14 +524,14 @@ def build_network(scenario: Scenario, *, faults: bool = True, expand: bool = Fal
     )
 
     delay, window, has_delay, has_window = _delays(scenario, lay)
-    alpha, y0 = _orders_and_initial(scenario, lay)
 
-    controls = ca.Function("network_controls", [tt, y], [ca.vec(U)], ["t", "y"], ["u"])
+    controls = ca.Function("network_controls_p", [tt, y, pv], [ca.vec(U)], ["t", "y", "p"],
+                           ["u"])  # fmt: skip
     if expand:
         rhs, rhs_plant, g_fun = rhs.expand(), rhs_plant.expand(), g_fun.expand()
         controls = controls.expand()
-    return NetworkModel(
-        layout=lay, rhs=rhs, rhs_plant=rhs_plant, g=g_fun, delay=delay, window=window,
-        has_delay=has_delay, has_window=has_window, alpha=alpha, y0=y0,
-        neighbors=neighbors, faults=faults, _symbols=(tt, y, yd, z, dy), controls=controls,
+    return Formulation(
+        key=key, layout=lay, parameters=par, rhs=rhs, rhs_plant=rhs_plant, controls=controls,
+        g=g_fun, delay=delay, window=window, has_delay=has_delay, has_window=has_window,
+        neighbors=neighbors, faults=faults, _symbols=(tt, y, yd, z, pv, dy),
     )  # fmt: skip

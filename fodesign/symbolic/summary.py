@@ -7,7 +7,7 @@
 from __future__ import annotations
 
 from fodesign.scenario.model import Scenario
-from fodesign.scenario.plants import plant_type
+from fodesign.scenario.plants import plant_type, value_key
 from fodesign.symbolic.agents import plant_function
 from fodesign.symbolic.controller import controller_law, follower_controller, in_neighbors
 from fodesign.symbolic.fuzzy import basis_conditioning, basis_function, footprint_violations
@@ -29,7 +29,7 @@ def _instruction_counts(scenario: Scenario, law, faults: bool) -> tuple[dict, di
         if key not in ctrl_cache:
             ctrl_cache[key] = follower_controller(scenario, i, law=law).n_instructions()
         ctrl[f.name] = ctrl_cache[key]
-        pkey = _follower_key(f, faults)  # the network's key: the whole plant value and faults
+        pkey = (_follower_key(f, faults), value_key(f.faults) if faults else ())  # with numbers
         if pkey not in plant_cache:
             plant_cache[pkey] = plant_function(f, scenario.n_state, faults=faults).n_instructions()
         plant[f.name] = plant_cache[pkey]

@@ -297,9 +297,10 @@ def test_mapped_network_equals_per_follower_path_with_mixed_plant_types():
         types = {type(f.plant).__name__ for f in sc.followers}
         assert types == {"PaperPlant", "LinearPlant"}
         m = build_network(sc)
-        # one mapped plant Function per distinct model -- the base model cycled (it fixes the
-        # faults) and, for a linear plant, its lambda -- not one per follower
-        distinct = {(i % 5, (i // 4) % 2 if i % 4 == 3 else None) for i in range(50)}
+        # one mapped plant Function per distinct model structure -- the base paper plant
+        # cycled, or a linear plant's lambda; fault numbers are parameters (theta), so they
+        # split no group -- not one per follower
+        distinct = {(None, (i // 4) % 2) if i % 4 == 3 else (i % 5, None) for i in range(50)}
         assert len(_groups([_follower_key(f, True) for f in sc.followers])) == len(distinct) < 20
         rng = np.random.default_rng(50)
         for t in (3.0, 30.0):  # before and inside the fault window

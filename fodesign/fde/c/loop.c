@@ -62,6 +62,7 @@ typedef struct fde_data {
     /* results */
     fde_int fail_m, fail_j, f_evals, g_evals;
     double fail_v;
+    const double *params;         /* (np): f's parameter input p, the run's numbers */
 } fde_data;
 
 typedef struct fde_fun {
@@ -162,6 +163,7 @@ static int evaluate(fde_data *d, fde_ws *k, fde_int m, fde_int r, double t, cons
     k->f.arg[1] = y;
     k->f.arg[2] = yd;
     k->f.arg[3] = z;
+    k->f.arg[4] = d->params;
     k->f.res[0] = out;
     d->f_evals++;
     return FDE_F(k->f.arg, k->f.res, k->f.iw, k->f.w, 0) ? 3 : 0;
