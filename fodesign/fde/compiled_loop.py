@@ -72,14 +72,18 @@ def _as_vector(smp: Samples, k: int) -> Samples:
 
 
 #: Stencil blocks kept per process, keyed by the (cached, shared) Samples they come from: the
-#: cases of a campaign share d(t), τ(t) and the grid, hence every block (bounded in bytes).
+#: cases of a campaign share d(t), τ(t) and the grid, hence every block. Off (0 bytes) by
+#: default, since the blocks of a run grow with its steps and soe's memory must not; a
+#: campaign worker turns it on (:func:`fodesign.sweep.worker.run_case`).
 _STENCILS: OrderedDict = OrderedDict()
-STENCIL_CACHE_BYTES = 256 * 2**20
+STENCIL_CACHE_BYTES = 0
 _stencil_bytes = [0]
 
 
 def _cached_stencils(orig: Samples, smp: Samples, a: int, b: int, h: float, k: int, name: str,
                      ring: int):  # fmt: skip
+    if STENCIL_CACHE_BYTES <= 0:
+        return stencils(smp, a, b, h, k, np.arange(k), name, ring=ring)
     key = (id(orig), a, b, h, k, name, ring)
     hit = _STENCILS.get(key)
     if hit is not None and hit[0] is orig:

@@ -36,11 +36,11 @@ from .weights import kernels as _kernels
 
 MEMORY_BUDGET = 1 << 30  # bytes the full history may take before "auto" picks "soe"
 SOE_TOL = 1e-10  # relative kernel tolerance: far below the methods' errors at usual h
-#: Largest system "auto" compiles: beyond, the Python loop's per-step overhead (~50 us) is a
-#: small share of the history's O(K dim) work, and compiling a large network takes minutes
-#: (a 200-follower network, 8 006 states: 101 s of gcc for a 1.12x faster loop,
-#: benchmarks/bench_scale.py --compiled-q 200).
-AUTO_C_MAX_DIM = 2048
+#: Largest system "auto" compiles (None: any). The simulator's networks generate per-agent
+#: Functions once and loop over agents, so their C does not grow with the network (a
+#: 1000-follower network compiles in seconds), and the blocked history passes of c/loop.c run
+#: at the memory bandwidth (benchmarks/bench_engine.py).
+AUTO_C_MAX_DIM: int | None = None
 
 
 def solve(
@@ -269,7 +269,7 @@ def _compiled_loop(opts: Options, f, g, dim: int, delayed: bool, stats: dict[str
                                 f"got {reason.split(' (')[0]}")  # fmt: skip
         stats["engine_reason"] = reason
         return None
-    if not required and dim > AUTO_C_MAX_DIM:
+    if not required and AUTO_C_MAX_DIM is not None and dim > AUTO_C_MAX_DIM:
         stats["engine_reason"] = (
             f"{dim} states > {AUTO_C_MAX_DIM}: the step is bound by the O(K dim) lag sums, "
             "which numpy's BLAS does as fast (engine='c' compiles it anyway)"

@@ -241,7 +241,7 @@ def _compiled_likely(what, scenario: Scenario, opt: dict, engine: str) -> bool:
         return False
     if isinstance(what, Callables) or (scenario.topology and scenario.topology.switches):
         return False
-    return engine == "c" or layout_of(scenario).size <= AUTO_C_MAX_DIM
+    return engine == "c" or AUTO_C_MAX_DIM is None or layout_of(scenario).size <= AUTO_C_MAX_DIM
 
 
 def _check_size(scenario: Scenario, opt: dict, limit: float, progress, compiled: bool) -> str:

@@ -32,7 +32,7 @@ from fodesign.simulation.casadi_call import (
     vector_function,
 )
 from fodesign.simulation.flat import flat_controllers
-from fodesign.symbolic.network import ADAPTIVE_VARIABLES, NetworkModel
+from fodesign.symbolic.network import ADAPTIVE_VARIABLES, NetworkModel, formulation
 
 __all__ = ["Loop", "baseline_loop", "callable_loop", "symbolic_loop"]
 
@@ -60,9 +60,9 @@ class Loop:
     state_names: tuple[str, ...] = ()
     model: NetworkModel | None = None
     options: dict[str, Any] = field(default_factory=dict)
-    #: ``(casadi Function (t, y, p) -> u, p, Q, n)`` of ``controls``, for a compiled
+    #: ``() -> (casadi Function (t, y, p) -> u, p, Q, n)`` of ``controls``, for a compiled
     #: evaluation on the saved rows of a compiled run (None: ``controls`` only).
-    controls_function: tuple | None = None
+    controls_function: Callable[[], tuple] | None = None
 
     def controls_fast(self, t: np.ndarray, Y: np.ndarray, *, compiled: bool) -> np.ndarray:
         """``controls(t, Y)``, compiled to C when ``compiled`` and :attr:`controls_function`
@@ -71,7 +71,7 @@ class Loop:
         if compiled and self.controls_function is not None and len(t):
             from fodesign.fde.compiled_build import row_function
 
-            fn, p, q, n = self.controls_function
+            fn, p, q, n = self.controls_function()
             return row_function(fn, p)(t, Y).reshape(len(t), q, n)
         return self.controls(t, Y)
 
@@ -133,40 +133,57 @@ def _proposed_controls(scenario: Scenario, model: NetworkModel, callables=None):
     return controls_loop
 
 
-def _rhs_call(rhs: Buffered, p: np.ndarray) -> Callable:
+class _RhsCall:
     """``f(t, y, yd=y, z=0)`` of a buffered ``(t, y, y_delayed, z, p) -> dy`` Function with the
     parameters ``p`` set once, as a fresh array; writes the inputs straight into its buffers
-    (the solver calls it twice per step). ``f.casadi_function`` / ``f.casadi_params`` are what
-    the compiled loop takes: the Function of the formulation, the same for any numbers."""
-    a_t, a_y, a_yd, a_z, a_p = rhs.args
-    a_p[:] = p
-    trigger, out = rhs.trigger, rhs.res[0]
+    (the solver calls it twice per step).
 
-    def f(t, y, yd=None, z=None):
+    ``casadi_function`` / ``casadi_params`` are what the compiled loop takes
+    (:mod:`fodesign.fde.compiled_build`): the formulation's Function, the same for any
+    numbers -- ``compiled()`` when given (the MX graph of mapped per-agent Functions, whose C
+    does not grow with the network), else the buffered one. ``compiled`` is called only if the
+    solver compiles.
+    """
+
+    def __init__(self, rhs: Buffered, p: np.ndarray, compiled: Callable | None = None) -> None:
+        self.buffered = rhs  # the buffers must outlive the trigger
+        self._a = rhs.args
+        self._a[4][:] = p
+        self._trigger, self._out = rhs.trigger, rhs.res[0]
+        self._compiled = compiled
+        self.casadi_params = np.array(p, dtype=float)
+
+    def __call__(self, t, y, yd=None, z=None):
+        a_t, a_y, a_yd, a_z, _ = self._a
         a_t[0] = t
         a_y[:] = y
         a_yd[:] = y if yd is None else yd
         a_z[:] = 0.0 if z is None else z
-        trigger()
-        return out.copy()
+        self._trigger()
+        return self._out.copy()
 
-    f.buffered = rhs  # type: ignore[attr-defined]  (the buffers must outlive the trigger)
-    f.casadi_function = rhs.fn  # type: ignore[attr-defined]  (fodesign.fde's compiled loop)
-    f.casadi_params = np.array(p, dtype=float)  # type: ignore[attr-defined]
-    return f
+    @property
+    def casadi_function(self):
+        return self.buffered.fn if self._compiled is None else self._compiled()
 
 
 def symbolic_loop(scenario: Scenario, model: NetworkModel, method: str) -> Loop:
     """The proposed controller's loop from the network's assembled right-hand side."""
-    f = _rhs_call(Buffered(model.formulation.rhs), model.p)
+
+    def compiled():
+        # the MX formulation (mapped per-agent Functions; built once per process)
+        return formulation(scenario, faults=model.faults, expand=False).rhs
+
+    expanded = model.formulation.rhs.is_a("SXFunction")
+    f = _RhsCall(Buffered(model.formulation.rhs), model.p, compiled if expanded else None)
     delay, window, g = _network_companions(model)
     jac = jacobian(model.jac_y, model.layout.size) if method == "trapezoid" else None
     return Loop(f=f, jac=jac, delay=delay, window=window, g=g, alpha=np.asarray(model.alpha),
                 y0=np.asarray(model.y0), n_physical=model.layout.n_physical,
                 controls=_proposed_controls(scenario, model), locate=_locator(model),
-                model=model, controls_function=(model.formulation.controls, model.p,
-                                                model.layout.n_followers,
-                                                model.layout.n_state))  # fmt: skip
+                model=model, controls_function=lambda: (
+                    formulation(scenario, faults=model.faults, expand=False).controls, model.p,
+                    model.layout.n_followers, model.layout.n_state))  # fmt: skip
 
 
 def callable_loop(scenario: Scenario, model: NetworkModel, callables: Sequence[Callable],
@@ -210,7 +227,7 @@ def baseline_loop(scenario: Scenario, baseline, faults: bool, method: str) -> Lo
     from fodesign.baselines.base import baseline_network
 
     bm = baseline_network(scenario, baseline, faults=faults)
-    f = _rhs_call(Buffered(bm.formulation.rhs), bm.p)
+    f = _RhsCall(Buffered(bm.formulation.rhs), bm.p)
     delay = time_function(bm.delay, bm.has_delay)
     window = time_function(bm.window, bm.has_window)
     g = vector_function(bm.g) if window is not None else None
@@ -226,5 +243,5 @@ def baseline_loop(scenario: Scenario, baseline, faults: bool, method: str) -> Lo
                 state_names=bm.state_names,
                 options={"baseline": baseline.name,
                          "baseline_parameters": dict(baseline.parameters)},
-                controls_function=(bm.formulation.controls, bm.p, bm.layout.n_followers,
-                                   bm.layout.n_state))  # fmt: skip
+                controls_function=lambda: (bm.formulation.controls, bm.p,
+                                           bm.layout.n_followers, bm.layout.n_state))  # fmt: skip

@@ -138,6 +138,41 @@ def _check_dir(out: Path, campaign: Campaign) -> None:
                                            "(different settings or base scenario)")  # fmt: skip
 
 
+#: Scenario-data keys whose numbers are parameters of a formulation or of the run
+#: (:mod:`fodesign.symbolic.parameters`): cases that differ only there share one compiled loop.
+_NUMERIC_KEYS = {"controller", "baselines", "simulation", "initial", "observer_initial", "order",
+                 "start", "end", "effectiveness", "bias"}  # fmt: skip
+
+
+def _blank(node: object, numeric: bool = False) -> object:
+    if isinstance(node, Mapping):
+        return {k: _blank(v, numeric or k in _NUMERIC_KEYS) for k, v in node.items()}
+    if isinstance(node, list | tuple):
+        return [_blank(v, numeric) for v in node]
+    if numeric and isinstance(node, int | float) and not isinstance(node, bool):
+        return 0
+    return node
+
+
+def plan_engines(camp: Campaign, payloads: list[dict], others: Sequence[dict] = ()) -> None:
+    """Under ``engine: auto``, run a case on the compiled loop only when another case of the
+    same request shares its structure (so the compile is paid once for several cases), else on
+    the Python loop: a case whose structure is its own (e.g. a drawn bias that is an
+    expression) would spend longer compiling than simulating. A function of the request, not
+    of the workers, so the table does not depend on their number or order; ``others`` (the
+    request's cases already computed, on a resume) count too."""
+    if camp.engine != "auto":
+        return
+    from fodesign.sweep.worker import variant_data
+
+    sigs = [scenario_sha256(_blank(variant_data(j))) for j in payloads]
+    count: dict[str, int] = {}
+    for sg in [*sigs, *(scenario_sha256(_blank(variant_data(j))) for j in others)]:
+        count[sg] = count.get(sg, 0) + 1
+    for job, sg in zip(payloads, sigs, strict=True):
+        job["engine"] = "auto" if count[sg] > 1 else "python"
+
+
 def _write_meta(out: Path, campaign: Campaign, info: dict) -> None:
     doc = {"fingerprint": campaign.fingerprint, **campaign.resolved()}
     header = f"# resolved campaign {campaign.name!r}: every default filled in\n"
@@ -255,7 +290,9 @@ def _compute(client, camp: Campaign, todo: list[int], rows: dict, store, info: d
         bar.update(row)
 
     keys = [f"fodesign-sweep-{camp.fingerprint[:12]}-{i}" for i in todo]
-    _gather(client, jobs(camp, todo), keys, on_row)
+    payloads = jobs(camp, todo)
+    plan_engines(camp, payloads, jobs(camp, sorted(rows)))
+    _gather(client, payloads, keys, on_row)
 
 
 def run_variants(
@@ -308,6 +345,7 @@ def run_variants(
                     "parameters": {**params, **job["parameters"], **params},
                 }
             )
+    plan_engines(camp, payloads)
     rows: list[dict] = []
     bar = _Progress(len(payloads), progress)
     token = uuid.uuid4().hex[:12]

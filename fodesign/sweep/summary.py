@@ -182,6 +182,7 @@ def reproduce(camp: Campaign, case: int, out: Path) -> str:
     parts = ["fodesign", "simulate", str(path), "--t-end", f"{camp.t_end:g}", "--step",
              f"{camp.step:g}", "--method", camp.method, "--controller", camp.controller,
              "--save-every", str(save_every(camp.t_end, camp.step, camp.samples)),
+             "--history", camp.history, "--engine", camp.engine,
              "--out", str(out / "cases" / f"case-{case:06d}")]  # fmt: skip
     return shlex.join(parts + ([] if camp.faults else ["--no-faults"]))
 

@@ -26,6 +26,8 @@ from fodesign.sweep.spec import METRICS
 STATUSES = ("ok", "blowup", "error")
 #: Longest error message kept in a row.
 MAX_MESSAGE = 500
+#: Bytes of delay stencils a worker keeps across its cases (they share d(t) and the grid).
+STENCIL_CACHE_BYTES = 256 * 2**20
 
 
 def save_every(t_end: float, step: float, samples: int) -> int:
@@ -77,18 +79,26 @@ def run_case(job: dict) -> dict:
     row = _row(job)
     try:
         import fodesign
+        from fodesign.fde import compiled_loop
         from fodesign.scenario.load import scenario_from_data
         from fodesign.symbolic.network import BUILD_STATS
+
+        before, compiled_loop.STENCIL_CACHE_BYTES = (compiled_loop.STENCIL_CACHE_BYTES,
+                                                     STENCIL_CACHE_BYTES)  # fmt: skip
 
         data = variant_data(job)
         row["scenario_sha256"] = scenario_sha256(data)
         scenario = scenario_from_data(data)
         every = save_every(job["t_end"], job["step"], job["samples"])
         built = BUILD_STATS["built"]
-        traj = fodesign.simulate(scenario, controller=job["controller"], faults=job["faults"],
-                                 t_end=job["t_end"], step=job["step"], method=job["method"],
-                                 save_every=every, history=job.get("history", "fft"),
-                                 engine=job.get("engine", "python"))  # fmt: skip
+        try:
+            traj = fodesign.simulate(scenario, controller=job["controller"],
+                                     faults=job["faults"], t_end=job["t_end"], step=job["step"],
+                                     method=job["method"], save_every=every,
+                                     history=job.get("history", "fft"),
+                                     engine=job.get("engine", "python"))  # fmt: skip
+        finally:  # only a campaign's cases share stencils (an in-process client, a test)
+            compiled_loop.STENCIL_CACHE_BYTES = before
         stats = traj.options.get("solver_stats", {})
         row.update(engine=str(stats.get("engine", "")), engine_key=str(stats.get("engine_key", "")),
                    engine_compiled=bool(stats.get("engine_compiled", 0)),

@@ -489,8 +489,10 @@ def build_formulation(
                        n_theta=len(par.faults[idx[0]]))
         for g, (_, idx) in enumerate(pgroups)
     ]  # fmt: skip
-    theta = [ca.horzcat(*[pv[list(par.faults[i])] if par.faults[i] else ca.MX(0, 1)
-                          for i in idx]) for _, idx in pgroups]  # fmt: skip
+    # one gather per group (not one node per follower: the C would grow with Q)
+    theta = [ca.reshape(pv[[j for i in idx for j in par.faults[i]]], len(par.faults[idx[0]]),
+                        len(idx)) if par.faults[idx[0]] else ca.MX(0, len(idx))
+             for _, idx in pgroups]  # fmt: skip
     lgroups = _groups([ld.dynamics for ld in scenario.leaders])
     lfuns = [
         leader_function(scenario.leaders[idx[0]], n, name=f"leader_model{g}")

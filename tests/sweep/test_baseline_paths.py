@@ -95,7 +95,7 @@ def test_run_variants_sets_per_axis_pid_gains(tmp_path):
     data = apply(parse_yaml(camp.base_text), case_at(camp, 0).assignments)
     data["baselines"] = {"pid": {"kp": [1, 2, 3]}}
     tr = fodesign.simulate(scenario_from_data(data), controller="pid", t_end=0.3, step=0.002,
-                           save_every=1)  # fmt: skip
+                           save_every=1, history=camp.history)  # fmt: skip
     from fodesign.metrics import trajectory_metrics
 
     m = trajectory_metrics(tr, faults=True)

@@ -26,7 +26,7 @@ def client2():
 
 
 def _params_and_metrics(df: pd.DataFrame) -> pd.DataFrame:
-    drop = ["wall_s", "solver_s"]
+    drop = ["wall_s", "solver_s", "engine_compiled", "model_built"]  # how the run went
     return df.drop(columns=drop)
 
 
@@ -65,7 +65,7 @@ def test_a_case_file_reproduces_its_row(tiny, tmp_path, client2):
     df = run(tiny, out=tmp_path / "w", client=client2, progress=False)
     for case in (0, 3):
         sc = fodesign.load_scenario(tmp_path / "w" / "cases" / f"case-{case:06d}.yaml")
-        traj = fodesign.simulate(sc, t_end=0.2, step=0.002, method="pece")
+        traj = fodesign.simulate(sc, t_end=0.2, step=0.002, method="pece", history="soe")
         m = trajectory_metrics(traj, faults=True)
         row = df.iloc[case]
         for key in METRICS:

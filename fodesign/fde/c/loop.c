@@ -169,34 +169,44 @@ static int evaluate(fde_data *d, fde_ws *k, fde_int m, fde_int r, double t, cons
     return FDE_F(k->f.arg, k->f.res, k->f.iw, k->f.w, 0) ? 3 : 0;
 }
 
+/* Entries per block of the state: the accumulators of a block stay in L1 while every row of
+ * Z streams past once, so a step reads the history once (memory-bandwidth bound) instead of
+ * reading and writing yp, base once per four rows.  The sums per entry are unchanged. */
+#define FDE_JB 256
+
 /* yp = y0 + sum pred[m-j] f_j, base = y0 + sum corr[m-j] f_j (the lag sums of step m); four
- * rows of Z per pass, so each accumulator is loaded and stored once per four products */
-static void lags(const fde_data *d, fde_int m, fde_int r, double *yp, double *base) {
+ * rows of Z per pass over a block of entries */
+static void lags(const fde_data *d, fde_int m, fde_int r, double *restrict yp,
+                 double *restrict base) {
     const fde_int dim = d->dim, KZ = d->KZ, p = m % (2 * d->B);
-    fde_int q, kk, j;
+    fde_int q, kk, j, j0;
     for (q = 0; q < d->n_runs; ++q) {
         const fde_int a = d->runs[3 * q], b = d->runs[3 * q + 1], g = d->runs[3 * q + 2];
         const double *W0 = d->W + ((g * 2 * d->B + p) * 2) * KZ, *W1 = W0 + KZ;
         const double s0 = d->st[g * d->st_stride + r];
         const double *f0 = d->Z + (KZ - 1) * dim;
-        for (j = a; j < b; ++j) yp[j] = base[j] = 0.0;
-        for (kk = 0; kk + 4 <= KZ - 1; kk += 4) {
-            const double *z0 = d->Z + kk * dim, *z1 = z0 + dim, *z2 = z1 + dim, *z3 = z2 + dim;
-            const double a0 = W0[kk], a1 = W0[kk + 1], a2 = W0[kk + 2], a3 = W0[kk + 3];
-            const double b0 = W1[kk], b1 = W1[kk + 1], b2 = W1[kk + 2], b3 = W1[kk + 3];
-            for (j = a; j < b; ++j) {
-                yp[j] += a0 * z0[j] + a1 * z1[j] + a2 * z2[j] + a3 * z3[j];
-                base[j] += b0 * z0[j] + b1 * z1[j] + b2 * z2[j] + b3 * z3[j];
+        for (j0 = a; j0 < b; j0 += FDE_JB) {
+            const fde_int j1 = j0 + FDE_JB < b ? j0 + FDE_JB : b;
+            for (j = j0; j < j1; ++j) yp[j] = base[j] = 0.0;
+            for (kk = 0; kk + 4 <= KZ - 1; kk += 4) {
+                const double *restrict z0 = d->Z + kk * dim, *restrict z1 = z0 + dim;
+                const double *restrict z2 = z1 + dim, *restrict z3 = z2 + dim;
+                const double a0 = W0[kk], a1 = W0[kk + 1], a2 = W0[kk + 2], a3 = W0[kk + 3];
+                const double b0 = W1[kk], b1 = W1[kk + 1], b2 = W1[kk + 2], b3 = W1[kk + 3];
+                for (j = j0; j < j1; ++j) {
+                    yp[j] += a0 * z0[j] + a1 * z1[j] + a2 * z2[j] + a3 * z3[j];
+                    base[j] += b0 * z0[j] + b1 * z1[j] + b2 * z2[j] + b3 * z3[j];
+                }
             }
-        }
-        for (; kk < KZ - 1; ++kk) {
-            const double w0 = W0[kk], w1 = W1[kk], *zk = d->Z + kk * dim;
-            for (j = a; j < b; ++j) {
-                yp[j] += w0 * zk[j];
-                base[j] += w1 * zk[j];
+            for (; kk < KZ - 1; ++kk) {
+                const double w0 = W0[kk], w1 = W1[kk], *restrict zk = d->Z + kk * dim;
+                for (j = j0; j < j1; ++j) {
+                    yp[j] += w0 * zk[j];
+                    base[j] += w1 * zk[j];
+                }
             }
+            for (j = j0; j < j1; ++j) base[j] += s0 * f0[j];
         }
-        for (j = a; j < b; ++j) base[j] += s0 * f0[j];
     }
 }
 
@@ -212,16 +222,22 @@ static void push(fde_data *d, fde_int m, const double *fy, double *acc) {
         if (isnan(a) || a > d->fmax[j]) d->fmax[j] = a;
     }
     if (m % B == B - 1) {
+        /* per block of entries: the B ring rows of the block stay in cache for all K modes,
+         * so the fold reads the ring and each mode once (same sums per entry) */
         const double *old = s < B ? R + B * dim : R;
-        for (l = 0; l < K; ++l) {
-            double *H = d->Z + l * dim;
-            const double *El = d->E + l * B, qB = d->qB[l];
-            for (j = 0; j < dim; ++j) acc[j] = El[0] * old[j];
-            for (i = 1; i < B; ++i) {
-                const double e = El[i], *oi = old + i * dim;
-                for (j = 0; j < dim; ++j) acc[j] += e * oi[j];
+        fde_int j0;
+        for (j0 = 0; j0 < dim; j0 += FDE_JB) {
+            const fde_int j1 = j0 + FDE_JB < dim ? j0 + FDE_JB : dim;
+            for (l = 0; l < K; ++l) {
+                double *restrict H = d->Z + l * dim;
+                const double *El = d->E + l * B, qB = d->qB[l];
+                for (j = j0; j < j1; ++j) acc[j] = El[0] * old[j];
+                for (i = 1; i < B; ++i) {
+                    const double e = El[i], *restrict oi = old + i * dim;
+                    for (j = j0; j < j1; ++j) acc[j] += e * oi[j];
+                }
+                for (j = j0; j < j1; ++j) H[j] = H[j] * qB + acc[j];
             }
-            for (j = 0; j < dim; ++j) H[j] = H[j] * qB + acc[j];
         }
     }
 }

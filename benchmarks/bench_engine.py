@@ -1,0 +1,269 @@
+"""The campaign engine with numbers as parameters (issue 20), measured side by side in one run.
+
+    python benchmarks/bench_engine.py                    # all sections (Q = 1000 over 2 s)
+    python benchmarks/bench_engine.py --section case     # one case: today's path vs the new one
+    python benchmarks/bench_engine.py --section campaign # 40 cases, gains and fault values
+    python benchmarks/bench_engine.py --section large --q 1000 --t-end 50
+    python benchmarks/bench_engine.py --section compile  # build + compile time, Q = 5 vs 1000
+
+Definitions
+-----------
+case
+    One case of ``repaired`` (T = 10 s, h = 1 ms, gains and fault values varied per case) in a
+    warm worker process, :func:`fodesign.sweep.worker.run_case` wall time: *old* = the network
+    rebuilt per case (the process caches emptied first), ``history: fft``, the Python loop --
+    the path before issue 20; *new* = the campaign default (``history: soe``, ``engine:
+    auto``: the compiled loop of the cached formulation). Median of 3 cases each.
+campaign
+    40 cases of the same variation on a 2-worker LocalCluster with a cold compile cache: how many
+    formulations were compiled (``run.json`` ``engine``) and the wall time, against the old
+    path on the same cluster.
+large
+    ``fodesign scenario scale repaired --followers Q``, ``history: soe``, the compiled loop:
+    wall time, peak RSS, time per step, and the memory-bandwidth bound of the SOE history --
+    the bytes a step must touch (the lag sums read the K + 2B + 2 rows of the history once;
+    every B steps the fold reads the B ring rows and reads and writes the K modes) over this
+    machine's copy bandwidth (numpy, 256 MiB, measured in the same run). The history alone
+    (``D^a y = -y`` of the same size) is timed too, to separate it from the network's f.
+compile
+    First run in a fresh cache (build the formulation, generate, compile, load) at Q = 5 and
+    at Q = 1000, and the size of the generated C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+
+CASES = """
+name: bench-engine
+base: repaired
+t_end: {t_end}
+step: 0.001
+seed: 7
+cases: {cases}
+vary:
+  followers.*.initial: {{uniform: [[-4, -4, 0], [4, 4, 15]]}}
+  followers.*.faults.0.start: {{uniform: [3, 5]}}
+  followers.*.faults.0.end: {{uniform: [6.5, 8.5]}}
+  followers.*.faults.0.effectiveness: {{uniform: [0.3, 1.0]}}
+  followers.*.faults.0.bias: {{uniform: [-0.5, 0.5]}}
+  controller.gamma[3-8]: {{uniform: [5, 40], shared: true}}
+  controller.sign_k: {{uniform: [10, 20], shared: true}}
+"""
+
+
+def _campaign(cases: int, t_end: float, extra: str = ""):
+    from fodesign.scenario.load import parse_yaml
+    from fodesign.sweep.spec import campaign_from_data
+
+    text = CASES.format(cases=cases, t_end=t_end) + extra
+    return campaign_from_data(parse_yaml(textwrap.dedent(text), "bench"))
+
+
+def _clear_process_caches() -> None:
+    """Forget every built formulation and shared sample (the path before issue 20)."""
+    from fodesign.baselines import base
+    from fodesign.fde import compiled_loop, grid
+    from fodesign.simulation import casadi_call
+    from fodesign.symbolic import network
+
+    network._FORMULATIONS.clear()
+    base._CACHE.clear()
+    casadi_call._MAPS.clear()
+    grid._SAMPLES.clear()
+    compiled_loop._STENCILS.clear()
+    compiled_loop._stencil_bytes[0] = 0
+
+
+def section_case(t_end: float) -> None:
+    from fodesign.sweep.runner import jobs
+    from fodesign.sweep.worker import run_case
+
+    old_c = _campaign(4, t_end, "history: fft\nengine: python\n")
+    new_c = _campaign(4, t_end)
+    old_j, new_j = jobs(old_c, list(range(4))), jobs(new_c, list(range(4)))
+    run_case(new_j[0])  # warm: imports, the formulation, the compiled loop (cache)
+    run_case(old_j[0])
+    old, new = [], []
+    for a, b in zip(old_j[1:], new_j[1:], strict=True):
+        _clear_process_caches()
+        ra = run_case(a)
+        rb = run_case(b)
+        assert ra["status"] == rb["status"] == "ok", (ra["message"], rb["message"])
+        old.append(ra["wall_s"])
+        new.append(rb["wall_s"])
+        rel = abs(ra["rmse"] - rb["rmse"]) / abs(ra["rmse"])
+        print(f"  case {a['index']}: old {ra['wall_s']:.3f} s (solver {ra['solver_s']:.3f}), "
+              f"new {rb['wall_s']:.3f} s (solver {rb['solver_s']:.3f}, {rb['engine']} loop); "
+              f"rmse differs by {rel:.1e} relative")  # fmt: skip
+    mo, mn = statistics.median(old), statistics.median(new)
+    print(f"case (repaired, T = {t_end:g} s, warm worker): old {mo:.3f} s, new {mn:.3f} s: "
+          f"{mo / mn:.1f}x less wall time")  # fmt: skip
+
+
+def section_campaign(cases: int, t_end: float) -> None:
+    import json
+
+    from distributed import Client, LocalCluster
+
+    from fodesign.sweep import run
+
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["FODESIGN_CACHE_DIR"] = str(Path(tmp) / "cache")  # cold, for the workers
+        with (
+            LocalCluster(
+                n_workers=2,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+                silence_logs=40,
+            ) as cl,
+            Client(cl) as client,
+        ):
+            client.run(lambda: __import__("fodesign.simulation"))  # imports before the clock
+            walls = {}
+            for label, extra in (("new", ""), ("old", "history: fft\nengine: python\n")):
+                camp = _campaign(cases, t_end, extra)
+                t0 = time.perf_counter()
+                df = run(camp, client=client, out=Path(tmp) / label, progress=False,
+                         summary=False)  # fmt: skip
+                walls[label] = time.perf_counter() - t0
+                info = json.loads((Path(tmp) / label / "run.json").read_text())["engine"]
+                print(
+                    f"  {label}: {len(df)} cases in {walls[label]:.1f} s, "
+                    f"{(df['status'] == 'ok').sum()} ok; run.json engine = {info}"
+                )
+        print(f"campaign ({cases} cases, T = {t_end:g} s, 2 workers, cold cache): "
+              f"{walls['old'] / walls['new']:.1f}x less wall time")  # fmt: skip
+
+
+def _copy_bandwidth() -> float:
+    a = np.ones(32 * 2**20)  # 256 MiB
+    b = np.empty_like(a)
+    best = np.inf
+    for _ in range(5):
+        t0 = time.perf_counter()
+        np.copyto(b, a)
+        best = min(best, time.perf_counter() - t0)
+    return 2 * a.nbytes / best  # read + write
+
+
+def _scaled(q: int, folder: Path) -> Path:
+    import subprocess
+    import sys
+
+    path = folder / f"q{q}.yaml"
+    text = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fodesign.cli",
+            "scenario",
+            "scale",
+            "repaired",
+            "--followers",
+            str(q),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    path.write_text(text.stdout)
+    return path
+
+
+def section_large(q: int, t_end: float) -> None:
+    import casadi as ca
+
+    import fodesign
+    from fodesign.fde import solve
+    from fodesign.scenario.load import load_scenario
+
+    with tempfile.TemporaryDirectory() as tmp:
+        sc = load_scenario(_scaled(q, Path(tmp)))
+    fodesign.simulate(sc, t_end=0.002, history="soe", engine="c")  # build + compile
+    t0 = time.perf_counter()
+    tr = fodesign.simulate(sc, t_end=t_end, history="soe", engine="c", save_every=100)
+    wall = time.perf_counter() - t0
+    st = tr.options["solver_stats"]
+    steps, dim = int(st["steps"]), tr.y.shape[1]
+    K = int(st.get("soe_modes", 0))
+    B = 8  # soe_history.LOCAL: steps of exact weights, the ring's half
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB -> GiB
+    per_step = tr.wall_time / max(steps, 1)
+    # rows of dim doubles: the lag sums read K + 2B + 2; the fold, every B steps, reads the B
+    # ring rows and reads and writes the K modes; f_m goes into the ring
+    touched = 8 * dim * ((K + 2 * B + 2) + (B + 2 * K) / B + 1)
+    bw = _copy_bandwidth()
+    bound = touched / bw
+    y = ca.MX.sym("y", dim)
+    f = ca.Function("f", [ca.MX.sym("t"), y], [-y])
+    n_h = min(steps, 2000)
+    solve(f, np.ones(dim), np.full(dim, 0.85), 0.002, 1e-3, history="soe", engine="c")
+    t1 = time.perf_counter()
+    solve(f, np.ones(dim), np.full(dim, 0.85), n_h * 1e-3, 1e-3, history="soe", engine="c")
+    hist = (time.perf_counter() - t1) / n_h
+    print(f"large (Q = {q}, {dim} states, T = {t_end:g} s, {steps} steps, K = {K} modes): wall "
+          f"{wall:.1f} s (solver {tr.wall_time:.1f} s), peak RSS {rss:.2f} GiB; "
+          f"{per_step * 1e3:.2f} ms per step")  # fmt: skip
+    print(
+        f"  history alone {hist * 1e3:.2f} ms per step; its bandwidth bound "
+        f"{touched / 2**20:.1f} MiB per step / {bw / 2**30:.1f} GiB/s copy bandwidth = "
+        f"{bound * 1e3:.2f} ms: history {hist / bound:.2f}x the bound, the whole step "
+        f"{per_step / bound:.2f}x (the rest is the network's f, 2 evaluations per step)"
+    )
+
+
+def section_compile() -> None:
+    import fodesign
+    from fodesign.scenario.load import load_scenario
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for q in (5, 1000):
+            sc = load_scenario(_scaled(q, Path(tmp)))
+            os.environ["FODESIGN_CACHE_DIR"] = str(Path(tmp) / f"cache{q}")
+            t0 = time.perf_counter()
+            fodesign.simulate(sc, t_end=0.002, history="soe", engine="c")
+            first = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            fodesign.simulate(sc, t_end=0.002, history="soe", engine="c")
+            again = time.perf_counter() - t0
+            libs = list((Path(tmp) / f"cache{q}" / "fde").glob("*/*.so"))
+            size = sum(p.stat().st_size for p in libs)
+            print(
+                f"compile Q = {q}: first run {first:.1f} s (build + generate + compile), "
+                f"again {again:.2f} s; {len(libs)} libraries, {size / 1024:.0f} KiB"
+            )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--section", choices=["case", "campaign", "large", "compile", "all"], default="all"
+    )
+    ap.add_argument("--t-end", type=float, default=None)
+    ap.add_argument("--cases", type=int, default=40)
+    ap.add_argument("--q", type=int, default=1000)
+    args = ap.parse_args()
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    if args.section in ("case", "all"):
+        section_case(args.t_end or 10.0)
+    if args.section in ("campaign", "all"):
+        section_campaign(args.cases, args.t_end or 10.0)
+    if args.section in ("compile", "all"):
+        section_compile()
+    if args.section in ("large", "all"):
+        section_large(args.q, args.t_end or 2.0)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,87 @@
+"""Campaigns on the compiled engine (issue 20): one formulation compiled for cases that vary
+numbers, the same metrics as the Python loop with the full history, and bad engine options."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fodesign.sweep import run
+from fodesign.sweep.spec import METRICS
+from tests.fde.fde_support import needs_compiler
+from tests.sweep.conftest import write_campaign
+
+#: Gains and sign slopes in a range where the explicit solver is not on the edge of its
+#: stability at h = 1 ms (at h = 2 ms and sign_k ~ 30, any 1e-10 perturbation -- soe against
+#: fft, or one rounding -- grows to 1e-2 within 0.3 s, in the original code too).
+NUMBERS = """
+name: numbers
+base: repaired
+t_end: 0.3
+step: 0.001
+seed: 11
+cases: 4
+vary:
+  followers.*.initial: {uniform: [[-2, -2, 0], [2, 2, 10]]}
+  followers.*.faults.0.start: {uniform: [0.05, 0.1]}
+  followers.*.faults.0.effectiveness: {uniform: [0.3, 1.0]}
+  followers.*.faults.0.bias: {uniform: [-0.5, 0.5]}
+  controller.gamma[3-8]: {uniform: [10, 40], shared: true}
+  controller.sign_k: {uniform: [10, 20], shared: true}
+"""
+
+
+@needs_compiler
+def test_numbers_compile_one_formulation_and_match_python_fft(tmp_path, monkeypatch):
+    monkeypatch.setenv("FODESIGN_CACHE_DIR", str(tmp_path / "cache"))  # a cold cache
+    camp = write_campaign(tmp_path, NUMBERS)
+    fast = run(camp, out=tmp_path / "fast", workers=1, progress=False, summary=False)
+    info = json.loads((tmp_path / "fast" / "run.json").read_text())["engine"]
+    assert info["loop"] == ["c"] and info["history"] == "soe"
+    assert info["compiled_formulations"] == 1 and info["cache_hits"] == 3
+    assert info["models_built"] == 1  # one worker: the network is built for the first case only
+    assert fast["engine_key"].nunique() == 1
+    slow_file = write_campaign(tmp_path, NUMBERS + "history: fft\nengine: python\n", "slow.yaml")
+    slow = run(slow_file, out=tmp_path / "slow", workers=1, progress=False, summary=False)
+    assert (slow["engine"] == "python").all() and (fast["status"] == "ok").all()
+    for key in METRICS:
+        a, b = fast[key].to_numpy(float), slow[key].to_numpy(float)
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-12, err_msg=key)
+    assert fast["rmse"].nunique() == 4  # the cases differ
+
+
+def _sweep(args, env=None):
+    return subprocess.run([sys.executable, "-m", "fodesign.cli", "sweep", *args],
+                          capture_output=True, text=True, timeout=300, env=env)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("extra", "field"),
+    [
+        ("engine: fast\n", "engine"),
+        ("history: short\n", "history"),
+        ("engine: c\nhistory: fft\n", "engine"),
+    ],
+)
+def test_bad_engine_options_exit_2(tmp_path, extra, field):
+    camp = write_campaign(tmp_path, NUMBERS + extra)
+    out = tmp_path / "out"
+    res = _sweep([str(camp), "--out", str(out)])
+    assert res.returncode == 2, res.stderr
+    assert f"error: {field}:" in res.stderr and "Traceback" not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_engine_c_without_a_compiler_exits_2(tmp_path):
+    import os
+
+    camp = write_campaign(tmp_path, NUMBERS + "engine: c\n")
+    out = tmp_path / "out"
+    res = _sweep([str(camp), "--out", str(out)], env={**os.environ, "CC": "/nonexistent/cc"})
+    assert res.returncode == 2, res.stderr
+    assert "error: engine:" in res.stderr and "compiler" in res.stderr
+    assert not out.exists()
