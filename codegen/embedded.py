@@ -23,6 +23,7 @@ import dataclasses
 import json
 import math
 import os
+import shlex
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -95,6 +96,7 @@ class EmbeddedPackage:
     tol: float
     followers: tuple[EmbeddedFollower, ...]
     files: tuple[Path, ...]
+    fmus: tuple = ()  # codegen.fmu.FollowerFmu per follower with ``fmu=True``
 
 
 def _template(name: str) -> Template:
@@ -311,6 +313,7 @@ def write_embedded(
     example_steps: int = 2000,
     bench_repeats: int = 50_000,
     max_ctx_bytes: int = MAX_CTX_BYTES,
+    fmu: bool = False,
 ) -> EmbeddedPackage:
     """Write the embedded controller package of every follower into ``out``.
 
@@ -334,6 +337,10 @@ def write_embedded(
         Steps of the example run and of the benchmark (each in ``[1, 1e9]``).
     max_ctx_bytes : int
         Largest ``sizeof(P ctx)`` accepted (default 1 MiB); estimated before generating.
+    fmu : bool
+        Also write one FMI 2.0 Co-Simulation FMU per follower, ``out/fmu/<follower>.fmu``,
+        compiled from these same sources (:mod:`codegen.fmu`); needs a C compiler, checked
+        before anything is generated.
 
     Returns
     -------
@@ -349,14 +356,25 @@ def write_embedded(
         :func:`estimate_embedded` exceeds ``MAX_MODES`` kernel modes or ``max_ctx_bytes`` per
         follower (the message gives the sizes), or the exact context, known once the law is
         generated, exceeds ``max_ctx_bytes``; nothing is written.
+    fodesign.errors.ScenarioError
+        Field ``fmu``: ``fmu=True`` without a C compiler (or on a platform without an FMI 2.0
+        binary folder); nothing is written.
     """
     out = check_output_dir(out, "out")
     dt, horizon, tol, limit = _validated(
         scenario, dt_min, horizon, tol, example_steps, bench_repeats, max_ctx_bytes
     )
+    if not isinstance(fmu, bool):
+        raise ScenarioError("fmu", f"expected True or False, got {fmu!r}")
+    if fmu:
+        from codegen.fmu import fmu_compiler, write_fmus
+
+        cc = shlex.join(fmu_compiler())
     with staged_directory(out) as stage:
         followers = _write_followers(scenario, stage, dt=dt, horizon=horizon, tol=tol,
                                      max_ctx_bytes=limit)  # fmt: skip
+        fmus = write_fmus(scenario, stage, followers, dt=dt, horizon=horizon, tol=tol,
+                          cc=cc) if fmu else ()  # fmt: skip
         name = f"fod_{_ident(scenario.name)}"
         _write_programs(scenario, stage, name, followers, dt=dt, steps=example_steps,
                         repeats=bench_repeats)  # fmt: skip
@@ -367,6 +385,7 @@ def write_embedded(
     return EmbeddedPackage(
         directory=out, scenario=scenario.name, name=name, dt_min=dt, horizon=float(horizon),
         tol=float(tol), followers=moved, files=tuple(out / f for f in files),
+        fmus=tuple(dataclasses.replace(m, path=out / m.path.relative_to(stage)) for m in fmus),
     )  # fmt: skip
 
 
