@@ -217,9 +217,11 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     horizon = DEFAULT_HORIZON if args.horizon is None else args.horizon
     tol = DEFAULT_TOL if args.tol is None else args.tol
     try:  # validates and sizes everything first, then writes through a staging directory
-        pkg = write_embedded(scenario, out, dt_min=args.dt, horizon=horizon, tol=tol)
+        pkg = write_embedded(scenario, out, dt_min=args.dt, horizon=horizon, tol=tol,
+                             fmu=args.fmu)  # fmt: skip
     except FodesignError as exc:  # name the command-line option, not the keyword
-        opt = {"dt_min": "--dt", "horizon": "--horizon", "tol": "--tol", "out": "--out"}
+        opt = {"dt_min": "--dt", "horizon": "--horizon", "tol": "--tol", "out": "--out",
+               "fmu": "--fmu"}  # fmt: skip
         raise type(exc)(opt.get(exc.field, exc.field), exc.message) from None
     print(
         f"{scenario.name}: {len(pkg.followers)} embedded controllers in {out} "
@@ -230,6 +232,8 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
             f"  {f.name}: {f.prefix}step.h  {f.kernel.n_modes} memory modes, "
             f"{f.ctx_bytes} bytes of context"
         )
+    for m in pkg.fmus:
+        print(f"  {m.follower}: {m.path}  FMI 2.0 Co-Simulation ({m.model_identifier})")
     print(f"build: make -C {out}   (library, ./example, ./bench)")
     return EXIT_OK
 
@@ -409,6 +413,12 @@ def _add_codegen(sub) -> None:
         help="relative error of the memory kernel, in [1e-13, 1e-2] (default 1e-6); "
         "dt, horizon and tol set its size, refused above 500 modes or 1 MiB of "
         "context per follower",
+    )
+    g.add_argument(
+        "--fmu",
+        action="store_true",
+        help="also write one FMI 2.0 Co-Simulation FMU per follower, DIR/fmu/<follower>.fmu "
+        "(sources and a compiled binary; needs a C compiler)",
     )
 
 
