@@ -286,8 +286,8 @@ def test_simulate_fmu_with_an_input_table_as_in_the_readme(repaired, repaired_fm
     """The README's FMPy example: ``simulate_fmu`` with the recorded inputs as a table."""
     pkg, ctrls = repaired_fmus
     m, f, c = pkg.fmus[0], pkg.followers[0], ctrls[0]
-    h, steps = pkg.dt_min, 500
-    inputs = _recorded_inputs(repaired, recording, f.index)[: steps + 1]
+    h, steps = pkg.dt_min, len(recording.t) - 1
+    inputs = _recorded_inputs(repaired, recording, f.index)
     md = read_model_description(str(m.path))
     names = [v.name for v in md.modelVariables if v.causality == "input"]
     table = np.zeros(steps + 1, dtype=[("time", float)] + [(nm, float) for nm in names])
@@ -295,13 +295,16 @@ def test_simulate_fmu_with_an_input_table_as_in_the_readme(repaired, repaired_fm
     for k, nm in enumerate(names):
         table[nm] = inputs[:, k]
     outs = [v.name for v in md.modelVariables if v.causality == "output"]
-    res = fmpy.simulate_fmu(str(m.path), start_time=0.0, stop_time=steps * h, step_size=h,
+    # output_interval, not step_size, is the communication step of a Co-Simulation FMU (left
+    # out, FMPy doubles stepSize until there are at most 1000 steps)
+    res = fmpy.simulate_fmu(str(m.path), start_time=0.0, stop_time=steps * h, output_interval=h,
                             input=table, output=outs)  # fmt: skip
     lib = _drive_library(c, inputs[:steps], h, c.n_nb)
     # row 0 is the start (u = 0, obs = obs0); row k + 1 the outputs of step k
     got = np.column_stack([res[nm] for nm in outs])
     assert len(got) == steps + 1
     assert np.all(got[0, : c.n] == 0.0)
+    assert list(got[0, c.n :]) == list(repaired.followers[f.index].observer_initial)
     # FMPy interpolates the table linearly even at its own nodes, which rounds the inputs by
     # an ulp now and then: equal to 1e-12 of each output's range (instantiate/doStep, above,
     # is exact)
