@@ -6,7 +6,9 @@
   symbolic controller's call signature (software in the loop);
 - :mod:`~codegen.soe`: the bounded-memory fractional integrator's size checks and Python mirrors,
   on the sum-of-exponentials kernel of :mod:`fodesign.fde.soe`;
-- :mod:`~codegen.embedded`: the standalone embedded C package (``fodesign codegen``).
+- :mod:`~codegen.embedded`: the standalone embedded C package (``fodesign codegen``);
+- :mod:`~codegen.fmu`: that package's step layer as one FMI 2.0 Co-Simulation FMU per follower
+  (``fodesign codegen --fmu``).
 
 :func:`compile_controllers` gives one compiled controller per follower, for the composition
 roots (CLI, report) to pass to ``fodesign.simulate(scenario, controller=...)``; the simulator

@@ -239,11 +239,11 @@ def fmu_variables(scenario: Scenario, i: int) -> tuple[FmuVariable, ...]:
         "time [s] up to which the memory kernel's error bound holds",
     )
     names = [row[0] for row in rows]
-    if len(set(names)) != len(names):
+    if len(set(names)) != len(names):  # e.g. a leader called "u" or "s"
         dup = sorted({x for x in names if names.count(x) > 1})
-        raise ScenarioError("leaders" if any(ld.name in d for ld in sc.leaders for d in dup)
-                            else "followers", f"expected agent names that give distinct FMU "
-                            f"variable names, got {', '.join(dup)} twice")  # fmt: skip
+        raise ScenarioError("followers", f"expected agent names that give distinct FMU "
+                            f"variable names, got {', '.join(dup)} twice for "
+                            f"{fol.name}")  # fmt: skip
     return tuple(
         FmuVariable(name=nm, value_reference=vr, causality=c, variability=v, initial=ini,
                     start=None if s is None else float(s), member=mem, element=el,

@@ -486,3 +486,22 @@ def test_write_embedded_checks_fmu(repaired, tmp_path):
         write_embedded(repaired, tmp_path / "x", fmu="yes")
     assert err.value.field == "fmu"
     assert not (tmp_path / "x").exists()
+
+
+def test_agent_names_that_collide_with_a_variable_are_refused(repaired):
+    import dataclasses
+
+    from codegen.fmu import fmu_variables
+
+    nb = in_neighbors(repaired, 0)
+    assert nb.leaders, "F1 hears a leader"
+    leaders = list(repaired.leaders)
+    old = leaders[nb.leaders[0]].name
+    leaders[nb.leaders[0]] = dataclasses.replace(leaders[nb.leaders[0]], name="s")
+    edges = tuple(("s" if a == old else a, "s" if b == old else b, w)
+                  for a, b, w in repaired.edges)  # fmt: skip
+    clash = dataclasses.replace(repaired, leaders=tuple(leaders), edges=edges)
+    with pytest.raises(ScenarioError) as err:
+        fmu_variables(clash, 0)
+    assert err.value.field == "followers" and "s[1]" in str(err.value)
+    assert len(fmu_variables(repaired, 0)) == len({v.name for v in fmu_variables(repaired, 0)})
