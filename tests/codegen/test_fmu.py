@@ -505,3 +505,107 @@ def test_agent_names_that_collide_with_a_variable_are_refused(repaired):
         fmu_variables(clash, 0)
     assert err.value.field == "followers" and "s[1]" in str(err.value)
     assert len(fmu_variables(repaired, 0)) == len({v.name for v in fmu_variables(repaired, 0)})
+
+
+#: An FMI master in C for the memory checkers: the whole life cycle, a refused step, the FMU
+#: state saved, serialised, restored into the instance, then reset (N_IN/N_OUT: -D).
+MASTER_C = r"""
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "fmi2Functions.h"
+
+static int errors_logged = 0;
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+  (void)env; (void)name; (void)category;
+  if (status == fmi2Error) errors_logged += 1;
+  fprintf(stderr, "%s\n", message);
+}
+
+static fmi2Real base[N_IN];
+
+static int run(fmi2Component c, int from, int to, double h) { /* inputs: a function of step */
+  fmi2ValueReference vin[N_IN];
+  fmi2Real in[N_IN];
+  size_t k;
+  int step;
+  for (k = 0; k < N_IN; ++k) vin[k] = (fmi2ValueReference)k;
+  for (step = from; step < to; ++step) {
+    for (k = 0; k < N_IN; ++k) in[k] = base[k] + 0.01 * sin(0.1 * step + (double)k);
+    if (fmi2SetReal(c, vin, N_IN, in) || fmi2DoStep(c, step * h, h, fmi2True)) return 1;
+  }
+  return 0;
+}
+
+int main(int argc, char** argv) {
+  fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+  fmi2ValueReference vin[N_IN], vout[N_OUT];
+  fmi2Real out[N_OUT], again[N_OUT];
+  fmi2FMUstate state = NULL, copy = NULL;
+  fmi2Byte* bytes;
+  size_t size, k;
+  double h;
+  fmi2Component c;
+  if (argc < 3) return 9;
+  h = atof(argv[2]);
+  c = fmi2Instantiate("master", fmi2CoSimulation, argv[1], "", &cb, 0, 0);
+  if (!c) return 10;
+  for (k = 0; k < N_IN; ++k) vin[k] = (fmi2ValueReference)k;
+  for (k = 0; k < N_OUT; ++k) vout[k] = (fmi2ValueReference)(N_IN + k);
+  if (fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) || fmi2EnterInitializationMode(c) ||
+      fmi2ExitInitializationMode(c) || fmi2GetReal(c, vin, N_IN, base)) return 11;
+  if (run(c, 0, 200, h)) return 12;
+  if (fmi2DoStep(c, 200 * h, 0.5 * h, fmi2True) != fmi2Error) return 13; /* refused */
+  if (fmi2GetFMUstate(c, &state) || fmi2SerializedFMUstateSize(c, state, &size)) return 14;
+  bytes = (fmi2Byte*)malloc(size);
+  if (!bytes || fmi2SerializeFMUstate(c, state, bytes, size) ||
+      fmi2DeSerializeFMUstate(c, bytes, size, &copy)) return 15;
+  free(bytes);
+  if (run(c, 200, 400, h) || fmi2GetReal(c, vout, N_OUT, out)) return 16;
+  if (fmi2SetFMUstate(c, copy) || run(c, 200, 400, h) || fmi2GetReal(c, vout, N_OUT, again)) {
+    return 17;
+  }
+  if (memcmp(out, again, sizeof(out)) != 0) return 18; /* the same run from the copy */
+  for (k = 0; k < N_OUT; ++k) if (!isfinite(out[k])) return 19;
+  if (fmi2FreeFMUstate(c, &state) || fmi2FreeFMUstate(c, &copy) || fmi2Reset(c)) return 20;
+  if (fmi2Terminate(c)) return 21;
+  fmi2FreeInstance(c);
+  return errors_logged == 1 ? 0 : 22;
+}
+"""
+
+
+@pytest.mark.parametrize("checker", ["valgrind", "sanitizers"])
+def test_the_fmu_is_clean_under_memory_checkers(checker, repaired_fmus, tmp_path, c_compiler):
+    from tests.codegen.support import sanitizers_work, which
+
+    pkg, _ = repaired_fmus
+    m = pkg.fmus[0]
+    cc = "gcc" if which("gcc") else c_compiler[0]
+    if checker == "valgrind" and which("valgrind") is None:
+        pytest.skip("valgrind not installed")
+    if checker == "sanitizers" and not sanitizers_work(cc):
+        pytest.skip(f"{cc} cannot build AddressSanitizer/UBSan programs")
+    d = _unzip(m, tmp_path)
+    src = d / "sources"
+    (tmp_path / "master.c").write_text(MASTER_C)
+    md = read_model_description(str(d))
+    files = [str(src / s) for s in md.buildConfigurations[0].sourceFileSets[0].sourceFiles]
+    n_in, n_out = len(m.references("input")), len(m.references("output"))
+    flags = ["-g", "-O1", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+    if checker == "sanitizers":
+        flags += ["-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
+    exe = tmp_path / "master"
+    r = subprocess.run([cc, *flags, f"-DN_IN={n_in}", f"-DN_OUT={n_out}", f"-I{src}",
+                        str(tmp_path / "master.c"), *files, "-o", str(exe), "-lm"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    cmd = [str(exe), md.guid, repr(pkg.dt_min)]
+    if checker == "valgrind":
+        cmd = ["valgrind", "--error-exitcode=99", "--leak-check=full",
+               "--errors-for-leak-kinds=all", "--track-origins=yes", *cmd]  # fmt: skip
+    run = subprocess.run(cmd, capture_output=True, text=True)
+    assert run.returncode == 0, (run.returncode, run.stderr[-3000:])
+    assert f"{pkg.followers[0].macro}_EDT" in run.stderr  # the refused step, logged
