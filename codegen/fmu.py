@@ -136,13 +136,23 @@ def _agent(name: str) -> str:
     return "'" + name.replace("\\", "\\\\").replace("'", "\\'") + "'"
 
 
-def fmu_variables(scenario: Scenario, i: int) -> tuple[FmuVariable, ...]:
+def fmu_variables(
+    scenario: Scenario, i: int, *, dt_min: float, horizon: float
+) -> tuple[FmuVariable, ...]:
     """The ScalarVariables of follower ``i``'s FMU, in value-reference order.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    i : int
+        Follower index.
+    dt_min, horizon : float
+        The memory kernel's ``DT_MIN`` and ``HORIZON`` (the values of the two constants).
 
     Raises
     ------
     fodesign.errors.ScenarioError
-        Field ``followers``/``leaders`` when two agents' names give the same variable name.
+        Field ``followers`` when two agents' names give the same variable name.
     """
     sc = scenario
     fol = sc.followers[i]
@@ -167,16 +177,9 @@ def fmu_variables(scenario: Scenario, i: int) -> tuple[FmuVariable, ...]:
     for m, kk in enumerate(nb.leaders):
         ld = sc.leaders[kk]
         for k in range(n):
-            add(
-                f"{_agent(ld.name)}[{k + 1}]",
-                "input",
-                "continuous",
-                None,
-                ld.initial[k],
-                "in.leaders",
-                m * n + k,
-                f"state of leader {ld.name}, component {k + 1}",
-            )
+            add(f"{_agent(ld.name)}[{k + 1}]", "input", "continuous", None, ld.initial[k],
+                "in.leaders", m * n + k,
+                f"state of leader {ld.name}, component {k + 1}")  # fmt: skip
     for k in range(n):
         add(f"u[{k + 1}]", "output", "continuous", "calculated", None, "out.u", k,
             f"control u_{fol.name} (9) at the step's start, from the inputs set then (apply "
@@ -190,24 +193,12 @@ def fmu_variables(scenario: Scenario, i: int) -> tuple[FmuVariable, ...]:
 
     row = initial_adaptive(sc)[i]  # beta, mu, n_hat, m_hat, xi_lower, xi_upper
     for k in range(n):
-        add(
-            f"obs0[{k + 1}]",
-            "parameter",
-            "fixed",
-            "exact",
-            fol.observer_initial[k],
-            "params.obs",
-            k,
-            f"initial observer Upsilon_{fol.name}(0), component {k + 1}",
-        )
-    for m, (name, what) in enumerate(
-        (
-            ("beta0", "beta (15)"),
-            ("mu0", "mu (15)"),
-            ("n_hat0", "N hat (15)"),
-            ("m_hat0", "M hat (15)"),
-        )
-    ):
+        add(f"obs0[{k + 1}]", "parameter", "fixed", "exact", fol.observer_initial[k],
+            "params.obs", k,
+            f"initial observer Upsilon_{fol.name}(0), component {k + 1}")  # fmt: skip
+    gains = (("beta0", "beta (15)"), ("mu0", "mu (15)"), ("n_hat0", "N hat (15)"),
+             ("m_hat0", "M hat (15)"))  # fmt: skip
+    for m, (name, what) in enumerate(gains):
         add(name, "parameter", "fixed", "exact", row[m], f"params.{name[:-1]}", 0,
             f"initial adaptive gain {what}")  # fmt: skip
     rn = r * n
@@ -218,26 +209,10 @@ def fmu_variables(scenario: Scenario, i: int) -> tuple[FmuVariable, ...]:
                     row[off + q * n + k], f"params.xi_{side}", q * n + k,
                     f"initial fuzzy weight Xi_{side} (16)-(17), rule {q + 1}, component "
                     f"{k + 1}")  # fmt: skip
-    add(
-        "DT_MIN",
-        "local",
-        "constant",
-        "exact",
-        None,
-        "constants",
-        0,
-        "smallest step [s] for which the memory kernel's error bound holds",
-    )
-    add(
-        "HORIZON",
-        "local",
-        "constant",
-        "exact",
-        None,
-        "constants",
-        1,
-        "time [s] up to which the memory kernel's error bound holds",
-    )
+    add("DT_MIN", "local", "constant", "exact", dt_min, "constants", 0,
+        "smallest step [s] for which the memory kernel's error bound holds")  # fmt: skip
+    add("HORIZON", "local", "constant", "exact", horizon, "constants", 1,
+        "time [s] up to which the memory kernel's error bound holds")  # fmt: skip
     names = [row[0] for row in rows]
     if len(set(names)) != len(names):  # e.g. a leader called "u" or "s"
         dup = sorted({x for x in names if names.count(x) > 1})
@@ -250,13 +225,6 @@ def fmu_variables(scenario: Scenario, i: int) -> tuple[FmuVariable, ...]:
                     description=d)
         for vr, (nm, c, v, ini, s, mem, el, d) in enumerate(rows)
     )  # fmt: skip
-
-
-def _with_constants(variables, dt: float, horizon: float) -> tuple[FmuVariable, ...]:
-    from dataclasses import replace
-
-    value = {"DT_MIN": dt, "HORIZON": horizon}
-    return tuple(replace(v, start=value[v.name]) if v.name in value else v for v in variables)
 
 
 def _var_table(variables, prefix: str, macro: str) -> str:
@@ -387,7 +355,7 @@ def write_fmus(
     for f in followers:
         p = f.prefix
         model_id = p.rstrip("_")
-        variables = _with_constants(fmu_variables(scenario, f.index), dt, horizon)
+        variables = fmu_variables(scenario, f.index, dt_min=dt, horizon=horizon)
         own = [f"{p}law.c", f"{p}law.h", f"{p}sizes.h", f"{p}step.c", f"{p}step.h"]
         sources = [f"{p}law.c", f"{p}step.c", f"{p}fmu.c"]
         texts = {name: (stage / name).read_bytes() for name in own}

@@ -502,9 +502,10 @@ def test_agent_names_that_collide_with_a_variable_are_refused(repaired):
                   for a, b, w in repaired.edges)  # fmt: skip
     clash = dataclasses.replace(repaired, leaders=tuple(leaders), edges=edges)
     with pytest.raises(ScenarioError) as err:
-        fmu_variables(clash, 0)
+        fmu_variables(clash, 0, dt_min=1e-3, horizon=1.0)
     assert err.value.field == "followers" and "s[1]" in str(err.value)
-    assert len(fmu_variables(repaired, 0)) == len({v.name for v in fmu_variables(repaired, 0)})
+    ok = fmu_variables(repaired, 0, dt_min=1e-3, horizon=1.0)
+    assert len(ok) == len({v.name for v in ok})
 
 
 #: An FMI master in C for the memory checkers: the whole life cycle, a refused step, the FMU
