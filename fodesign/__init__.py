@@ -27,6 +27,8 @@ _EXPORTS = {
     "simulate": "fodesign.simulation",
     "Trajectory": "fodesign.simulation",
     "load_trajectory": "fodesign.simulation",
+    "run_check": "fodesign.check",
+    "trajectory_metrics": "fodesign.metrics",
 }
 
 __all__ = [*_EXPORTS, "__version__"]

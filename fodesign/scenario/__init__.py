@@ -18,8 +18,13 @@ from fodesign.scenario.model import (
 )
 from fodesign.scenario.plants import PLANTS, PaperPlant, Plant, PlantContext
 
+#: ``fodesign.scenario.load("repaired")``: the loader, not its submodule (the import above bound
+#: the name to the module :mod:`fodesign.scenario.load`, which is not callable; importing
+#: from that module, ``from fodesign.scenario.load import ...``, still works).
+load = load_scenario
+
 __all__ = [
     "PLANTS", "ControllerSpec", "FaultWindow", "Follower", "FuzzySpec", "Leader", "PaperPlant",
-    "Plant", "PlantContext", "ReportSpec", "Scenario", "SimulationSpec", "list_scenarios",
+    "Plant", "PlantContext", "ReportSpec", "Scenario", "SimulationSpec", "list_scenarios", "load",
     "load_scenario", "parse_expression", "scenario_text", "state_symbols", "t", "to_casadi",
 ]  # fmt: skip
