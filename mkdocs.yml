@@ -71,7 +71,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Concepts: concepts.md
-  - Python API guide: python-api.md
+  - Python API guide: tutorials/python_api.py
   - Tutorials:
       - 1. The paper's example and its escape: tutorials/t1_paper.py
       - 2. Your own scenario: tutorials/t2_own_scenario.py

@@ -31,10 +31,17 @@ _EXPORTS = {
     "trajectory_metrics": "fodesign.metrics",
 }
 
+#: Subpackages reachable as attributes after a bare ``import fodesign`` (``fodesign.scenario.load``
+#: in a notebook), imported on first access like the names above.
+_SUBMODULES = ("scenario", "check", "simulation", "metrics", "sweep", "tune", "compare", "report",
+               "fde")  # fmt: skip
+
 __all__ = [*_EXPORTS, "__version__"]
 
 
 def __getattr__(name: str) -> Any:
+    if name in _SUBMODULES:
+        return importlib.import_module(f"fodesign.{name}")  # binds itself on the package
     module = _EXPORTS.get(name)
     if module is None:
         raise AttributeError(f"module 'fodesign' has no attribute {name!r}")

@@ -13,6 +13,8 @@ import argparse
 import html
 
 MARKER = "<!-- fodesign-cli-reference -->"
+#: Replaced by the table of :func:`fodesign.report.tables.metric_definitions` (the report's own).
+METRICS_MARKER = "<!-- fodesign-metric-definitions -->"
 
 
 def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
@@ -94,8 +96,21 @@ def subcommands() -> list[str]:
     return list(_subparsers(build_parser()))
 
 
+def render_metrics() -> str:
+    """The report's metric definitions (quoted from :mod:`fodesign.metrics`), as a table."""
+    from fodesign.report.tables import metric_definitions
+
+    rows = ["| metric | definition | how the report applies it |", "|---|---|---|"]
+    for d in metric_definitions():
+        ref = f"[`{d.function.rsplit('.', 1)[-1]}`][{d.function}]"
+        rows.append(f"| {_cell(d.name)} | {_cell(d.definition)} ({ref}) | {_cell(d.applied)} |")
+    return "\n".join(rows)
+
+
 def on_page_markdown(markdown: str, **kwargs) -> str:
-    """MkDocs event: replace the marker by the generated reference."""
+    """MkDocs event: replace the markers by the generated reference and tables."""
     if MARKER in markdown:
-        return markdown.replace(MARKER, render())
+        markdown = markdown.replace(MARKER, render())
+    if METRICS_MARKER in markdown:
+        markdown = markdown.replace(METRICS_MARKER, render_metrics())
     return markdown
