@@ -7,7 +7,15 @@
 # is built (on the `repaired` scenario, 1 s).
 
 # %%
+# Show matplotlib Figures (fodesign makes them without pyplot) as images in the page.
+# %matplotlib inline
+
+# %%
+import pathlib
+import tempfile
+
 import fodesign
+from fodesign.check import run_check, to_json
 
 print(fodesign.scenario.list_scenarios())
 scenario = fodesign.scenario.load("repaired")  # a built-in name or a YAML path
@@ -18,11 +26,15 @@ print(scenario.name, scenario.n_followers, "followers", scenario.n_leaders, "lea
 # ([`run_check`][fodesign.check.compute.run_check]); `to_json` is its machine form.
 
 # %%
-from fodesign.check import format_check, run_check, to_json
-
 result = run_check(scenario)
-print("ok:", result.verdict.ok, "| failures:", len(result.verdict.failures),
-      "| warnings:", len(result.verdict.warnings))
+print(
+    "ok:",
+    result.verdict.ok,
+    "| failures:",
+    len(result.verdict.failures),
+    "| warnings:",
+    len(result.verdict.warnings),
+)
 print(sorted(to_json(result))[:8])
 
 # %% [markdown]
@@ -58,9 +70,6 @@ fodesign.report.plot_controls(traj)
 # `fodesign simulate` writes, and `fodesign.load_trajectory` reads it back with its scenario.
 
 # %%
-import pathlib
-import tempfile
-
 path = pathlib.Path(tempfile.mkdtemp()) / "trajectory.npz"
 traj.save(path)
 again = fodesign.load_trajectory(path)

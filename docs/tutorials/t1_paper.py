@@ -9,6 +9,10 @@
 # The same from a shell: `fodesign check paper` and `fodesign simulate paper`.
 
 # %%
+# Show matplotlib Figures (fodesign makes them without pyplot) as images in the page.
+# %matplotlib inline
+
+# %%
 import re
 import subprocess
 import sys
@@ -16,10 +20,22 @@ import tempfile
 
 import fodesign
 from fodesign.check import format_check, run_check
+from fodesign.report.figures import plot_follower_states
 
 scenario = fodesign.scenario.load("paper")
-print(scenario.name, "-", scenario.n_followers, "followers,", scenario.n_leaders, "leaders,",
-      "order", scenario.followers[0].order, ", step", scenario.simulation.step, "s")
+print(
+    scenario.name,
+    "-",
+    scenario.n_followers,
+    "followers,",
+    scenario.n_leaders,
+    "leaders,",
+    "order",
+    scenario.followers[0].order,
+    ", step",
+    scenario.simulation.step,
+    "s",
+)
 
 # %% [markdown]
 # ## The certificates
@@ -64,9 +80,20 @@ for term, value in sorted(traj.blowup.terms.items(), key=lambda kv: -abs(kv[1]))
 # %%
 with tempfile.TemporaryDirectory() as tmp:
     run = subprocess.run(
-        [sys.executable, "-m", "fodesign.cli", "simulate", "paper", "--t-end", "0.5",
-         "--no-plots", "--out", tmp],
-        capture_output=True, text=True,
+        [
+            sys.executable,
+            "-m",
+            "fodesign.cli",
+            "simulate",
+            "paper",
+            "--t-end",
+            "0.5",
+            "--no-plots",
+            "--out",
+            tmp,
+        ],
+        capture_output=True,
+        text=True,
     )
 print("exit code", run.returncode)
 print(run.stderr.strip().splitlines()[-1])
@@ -79,7 +106,5 @@ print(f"escape at t = {traj.blowup.t:.4f} s (Python API), {cli_t} s (CLI)")
 # ## What the followers do before the escape
 
 # %%
-from fodesign.report.figures import plot_follower_states
-
 fig = plot_follower_states(traj, 0)
-fig
+fig  # noqa: B018 (the cell's value is shown)

@@ -8,6 +8,10 @@
 # page lists (fuzzy `q` 0.5, `kappa` 1, `sign: tanh` with slope 10, ...).
 
 # %%
+# Show matplotlib Figures (fodesign makes them without pyplot) as images in the page.
+# %matplotlib inline
+
+# %%
 import json
 import pathlib
 import subprocess
@@ -16,6 +20,8 @@ import tempfile
 
 import fodesign
 from fodesign.check import format_check, run_check
+from fodesign.errors import ScenarioError
+from fodesign.report.figures import plot_containment_errors
 
 work = pathlib.Path(tempfile.mkdtemp(prefix="fodesign-tutorial-"))
 scenario_file = work / "ring3.yaml"
@@ -60,9 +66,19 @@ topology:
 simulation: {t_end: 3, step: 0.002}
 fuzzy:
   sets:
-    - [{center: -1, lower_spread: 2, upper_spread: 3}, {center: 1, lower_spread: 2, upper_spread: 3}]
-    - [{center: -1, lower_spread: 2, upper_spread: 3}, {center: 1, lower_spread: 2, upper_spread: 3}]
-controller: {gamma1: 1, gamma2: 1, gamma3: 50, gamma4: 50, gamma5: 50, gamma6: 50, gamma7: 50, gamma8: 50}
+    - - {center: -1, lower_spread: 2, upper_spread: 3}
+      - {center: 1, lower_spread: 2, upper_spread: 3}
+    - - {center: -1, lower_spread: 2, upper_spread: 3}
+      - {center: 1, lower_spread: 2, upper_spread: 3}
+controller:
+  gamma1: 1
+  gamma2: 1
+  gamma3: 50
+  gamma4: 50
+  gamma5: 50
+  gamma6: 50
+  gamma7: 50
+  gamma8: 50
 """)
 scenario = fodesign.scenario.load(scenario_file)
 print(scenario.name, scenario.n_followers, "followers,", scenario.n_leaders, "leaders, edges:")
@@ -72,8 +88,6 @@ print(scenario.edges)
 # A mistake in the file is reported with the field it is in (exit code 2 on the command line):
 
 # %%
-from fodesign.errors import ScenarioError
-
 typo = work / "typo.yaml"
 typo.write_text(scenario_file.read_text().replace('window: "0.2"', 'windw: "0.2"', 1))
 try:
@@ -110,10 +124,8 @@ print("final distance to the hull per follower:", traj.containment_error[-1].rou
 assert metrics["final_error"] < 0.05  # the followers end inside the 0.05 band of the hull
 
 # %%
-from fodesign.report.figures import plot_containment_errors
-
 fig = plot_containment_errors([("ring3, proposed", traj, "symbolic")], band=0.05)
-fig
+fig  # noqa: B018 (the cell's value is shown)
 
 # %% [markdown]
 # ## Its report
@@ -127,9 +139,20 @@ fig
 # %%
 out = work / "report"
 run = subprocess.run(
-    [sys.executable, "-m", "fodesign.cli", "report", str(scenario_file), "--quick",
-     "--no-fair-comparison", "--out", str(out), "-q"],
-    capture_output=True, text=True,
+    [
+        sys.executable,
+        "-m",
+        "fodesign.cli",
+        "report",
+        str(scenario_file),
+        "--quick",
+        "--no-fair-comparison",
+        "--out",
+        str(out),
+        "-q",
+    ],
+    capture_output=True,
+    text=True,
 )
 print(run.stdout.strip() or run.stderr.strip())
 assert run.returncode in (0, 1), run.stderr

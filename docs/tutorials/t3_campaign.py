@@ -58,9 +58,19 @@ topology:
 simulation: {t_end: 3, step: 0.002}
 fuzzy:
   sets:
-    - [{center: -1, lower_spread: 2, upper_spread: 3}, {center: 1, lower_spread: 2, upper_spread: 3}]
-    - [{center: -1, lower_spread: 2, upper_spread: 3}, {center: 1, lower_spread: 2, upper_spread: 3}]
-controller: {gamma1: 1, gamma2: 1, gamma3: 50, gamma4: 50, gamma5: 50, gamma6: 50, gamma7: 50, gamma8: 50}
+    - - {center: -1, lower_spread: 2, upper_spread: 3}
+      - {center: 1, lower_spread: 2, upper_spread: 3}
+    - - {center: -1, lower_spread: 2, upper_spread: 3}
+      - {center: 1, lower_spread: 2, upper_spread: 3}
+controller:
+  gamma1: 1
+  gamma2: 1
+  gamma3: 50
+  gamma4: 50
+  gamma5: 50
+  gamma6: 50
+  gamma7: 50
+  gamma8: 50
 """)
 (work / "campaign.yaml").write_text("""\
 name: ring3-robustness
@@ -86,8 +96,18 @@ summary: {metric: rmse_after_transient, worst: 3}
 
 # %%
 out = work / "out"
-cmd = [sys.executable, "-m", "fodesign.cli", "sweep", str(work / "campaign.yaml"),
-       "--out", str(out), "--workers", "1", "-q"]
+cmd = [
+    sys.executable,
+    "-m",
+    "fodesign.cli",
+    "sweep",
+    str(work / "campaign.yaml"),
+    "--out",
+    str(out),
+    "--workers",
+    "1",
+    "-q",
+]
 run = subprocess.run(cmd, capture_output=True, text=True)
 print(run.stdout.strip())
 print(run.stderr.strip()[-2000:])
@@ -109,13 +129,18 @@ assert len(df) == 8  # 4 draws x 2 grid cells
 # %%
 grid_col = [c for c in df.columns if "gamma" in c][0]
 table = df.groupby(grid_col)[["rmse_after_transient", "final_error", "max_abs_u"]].agg(
-    ["median", "max"])
-table
+    ["median", "max"]
+)
+table  # noqa: B018 (the cell's value is shown)
 
 # %%
 assert df["status"].eq("ok").all()
-print("worst case:", df.loc[df["rmse_after_transient"].idxmax(), ["case", grid_col,
-      "rmse_after_transient"]].to_dict())
+print(
+    "worst case:",
+    df.loc[
+        df["rmse_after_transient"].idxmax(), ["case", grid_col, "rmse_after_transient"]
+    ].to_dict(),
+)
 
 # %% [markdown]
 # `summary.html` / `summary.md` in the same folder show the campaign at a glance (a map of the

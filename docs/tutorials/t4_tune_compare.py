@@ -18,6 +18,9 @@ import tempfile
 
 import pandas as pd
 
+from fodesign.compare.fair import FairOptions, fair_comparison
+from fodesign.tune import EVALUATION_OFFSET
+
 work = pathlib.Path(tempfile.mkdtemp(prefix="fodesign-tutorial-"))
 scenario_file = work / "ring3.yaml"
 scenario_file.write_text("""\
@@ -61,9 +64,19 @@ topology:
 simulation: {t_end: 3, step: 0.002}
 fuzzy:
   sets:
-    - [{center: -1, lower_spread: 2, upper_spread: 3}, {center: 1, lower_spread: 2, upper_spread: 3}]
-    - [{center: -1, lower_spread: 2, upper_spread: 3}, {center: 1, lower_spread: 2, upper_spread: 3}]
-controller: {gamma1: 1, gamma2: 1, gamma3: 50, gamma4: 50, gamma5: 50, gamma6: 50, gamma7: 50, gamma8: 50}
+    - - {center: -1, lower_spread: 2, upper_spread: 3}
+      - {center: 1, lower_spread: 2, upper_spread: 3}
+    - - {center: -1, lower_spread: 2, upper_spread: 3}
+      - {center: 1, lower_spread: 2, upper_spread: 3}
+controller:
+  gamma1: 1
+  gamma2: 1
+  gamma3: 50
+  gamma4: 50
+  gamma5: 50
+  gamma6: 50
+  gamma7: 50
+  gamma8: 50
 """)
 
 # %% [markdown]
@@ -76,10 +89,28 @@ controller: {gamma1: 1, gamma2: 1, gamma3: 50, gamma4: 50, gamma5: 50, gamma6: 5
 # %%
 tune_file = work / "pid.json"
 run = subprocess.run(
-    [sys.executable, "-m", "fodesign.cli", "tune", str(scenario_file), "--controller", "pid",
-     "--budget", "8", "--horizon", "2", "--step", "0.002", "--workers", "1",
-     "--out", str(tune_file), "-q"],
-    capture_output=True, text=True,
+    [
+        sys.executable,
+        "-m",
+        "fodesign.cli",
+        "tune",
+        str(scenario_file),
+        "--controller",
+        "pid",
+        "--budget",
+        "8",
+        "--horizon",
+        "2",
+        "--step",
+        "0.002",
+        "--workers",
+        "1",
+        "--out",
+        str(tune_file),
+        "-q",
+    ],
+    capture_output=True,
+    text=True,
 )
 print(run.stdout.strip() or run.stderr.strip())
 assert run.returncode == 0
@@ -94,9 +125,6 @@ assert tuned["objective_final"] <= tuned["objective_initial"]  # the start is a 
 # held-out seeds and runs the ablations of the proposed law. `FairOptions` sets the budgets.
 
 # %%
-from fodesign.compare.fair import FairOptions, fair_comparison
-from fodesign.tune import EVALUATION_OFFSET
-
 options = FairOptions(budget=6, tuning_seeds=2, evaluation_seeds=4, horizon=2.0, step=0.002)
 fc = fair_comparison([str(scenario_file)], options=options, workers=1)
 print(sorted(fc))

@@ -18,6 +18,7 @@ import tempfile
 
 import numpy as np
 
+import codegen
 import fodesign
 
 work = pathlib.Path(tempfile.mkdtemp(prefix="fodesign-tutorial-"))
@@ -63,9 +64,19 @@ topology:
 simulation: {t_end: 3, step: 0.002}
 fuzzy:
   sets:
-    - [{center: -1, lower_spread: 2, upper_spread: 3}, {center: 1, lower_spread: 2, upper_spread: 3}]
-    - [{center: -1, lower_spread: 2, upper_spread: 3}, {center: 1, lower_spread: 2, upper_spread: 3}]
-controller: {gamma1: 1, gamma2: 1, gamma3: 50, gamma4: 50, gamma5: 50, gamma6: 50, gamma7: 50, gamma8: 50}
+    - - {center: -1, lower_spread: 2, upper_spread: 3}
+      - {center: 1, lower_spread: 2, upper_spread: 3}
+    - - {center: -1, lower_spread: 2, upper_spread: 3}
+      - {center: 1, lower_spread: 2, upper_spread: 3}
+controller:
+  gamma1: 1
+  gamma2: 1
+  gamma3: 50
+  gamma4: 50
+  gamma5: 50
+  gamma6: 50
+  gamma7: 50
+  gamma8: 50
 """)
 
 # %% [markdown]
@@ -75,7 +86,8 @@ controller: {gamma1: 1, gamma2: 1, gamma3: 50, gamma4: 50, gamma5: 50, gamma6: 5
 out = work / "embedded"
 run = subprocess.run(
     [sys.executable, "-m", "fodesign.cli", "codegen", str(scenario_file), "--out", str(out)],
-    capture_output=True, text=True,
+    capture_output=True,
+    text=True,
 )
 print(run.stdout)
 assert run.returncode == 0, run.stderr
@@ -103,8 +115,6 @@ assert example.returncode == 0 and example.stdout.strip().endswith("ok")
 # command line). The two runs agree to rounding.
 
 # %%
-import codegen
-
 scenario = fodesign.scenario.load(scenario_file)
 compiled = codegen.compile_controllers(scenario)
 c_run = fodesign.simulate(scenario, controller=compiled, t_end=1.0)
