@@ -27,11 +27,48 @@ def add_tune(sub) -> None:
     t.add_argument("scenario", help="built-in scenario name or YAML path")
     t.add_argument("--controller", required=True, metavar="NAME",
                    help="pid, type1 or proposed")  # fmt: skip
-    t.add_argument("--budget", required=True, type=int, metavar="N",
-                   help="simulations to spend (candidates x tuning seeds)")  # fmt: skip
+    t.add_argument(
+        "--budget",
+        type=int,
+        metavar="N",
+        help="a fixed budget of simulations (= --min-budget N --max-budget N)",
+    )
+    t.add_argument(
+        "--min-budget",
+        type=int,
+        metavar="N",
+        help="simulations before the stopping rule may stop (default 30 candidates)",
+    )
+    t.add_argument(
+        "--max-budget",
+        type=int,
+        metavar="N",
+        help="simulations at most; stopping there is 'not converged' (default 150 candidates)",
+    )
+    t.add_argument(
+        "--rtol",
+        type=float,
+        default=0.01,
+        metavar="R",
+        help="stop when the best objective improved by less than R (relative) over "
+        "the last --window of the candidates (default 0.01)",
+    )
+    t.add_argument(
+        "--window",
+        type=float,
+        default=0.3,
+        metavar="F",
+        help="fraction of the candidates the rule looks back over (default 0.3)",
+    )
+    t.add_argument(
+        "--optimiser-seed",
+        type=int,
+        metavar="S",
+        help="seed of the Latin hypercube (default: the protocol's)",
+    )
     t.add_argument("--out", required=True, metavar="FILE.json", help="the tune file")
-    t.add_argument("--tuning-seeds", type=int, default=2, metavar="K",
-                   help="tuning draws 0..K-1 (default 2)")  # fmt: skip
+    t.add_argument("--tuning-seeds", type=int, default=3, metavar="K",
+                   help="tuning draws 0..K-1 (default 3)")  # fmt: skip
     t.add_argument("--horizon", type=float, default=None, metavar="T",
                    help="horizon of each run [s] (default 10)")  # fmt: skip
     t.add_argument("--step", type=float, default=None, metavar="H",
@@ -42,21 +79,43 @@ def add_tune(sub) -> None:
     t.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
 
 
+def _command(args: argparse.Namespace) -> str:
+    """The ``fodesign tune`` command line of ``args`` (recorded in the tune file)."""
+    import shlex
+
+    parts = [args.scenario, "--controller", args.controller]
+    for opt in ("budget", "min_budget", "max_budget", "optimiser_seed", "horizon", "step"):
+        v = getattr(args, opt)
+        if v is not None:
+            parts += [f"--{opt.replace('_', '-')}", f"{v:g}"]
+    parts += ["--rtol", f"{args.rtol:g}", "--window", f"{args.window:g}", "--tuning-seeds",
+              str(args.tuning_seeds), "--out", str(args.out)]  # fmt: skip
+    return "fodesign tune " + " ".join(shlex.quote(p) for p in parts)
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     """Run ``fodesign tune``: validate everything, tune, write the file atomically."""
     from fodesign.atomic import check_output_file, write_json
+    from fodesign.errors import EXIT_CONDITIONS_FAIL
     from fodesign.options import integer, positive
-    from fodesign.tune import HORIZON, STEP, controller_id, draws_campaign, json_ready, tune
+    from fodesign.tune import (
+        HORIZON,
+        STEP,
+        budget_rule,
+        controller_id,
+        draws_campaign,
+        json_ready,
+        tune,
+    )
 
     out = check_output_file(args.out, "--out")
     ctrl = controller_id(args.controller)
-    integer(args.budget, "--budget", lo=1)
     integer(args.tuning_seeds, "--tuning-seeds", lo=1, hi=999)
-    if args.budget < args.tuning_seeds:
-        from fodesign.errors import ScenarioError
-
-        raise ScenarioError("--budget", f"expected at least one candidate ({args.tuning_seeds} "
-                                        f"simulations), got {args.budget}")  # fmt: skip
+    rule = budget_rule(budget=args.budget, min_budget=args.min_budget,
+                       max_budget=args.max_budget, n_seeds=args.tuning_seeds, rtol=args.rtol,
+                       window=args.window)  # fmt: skip
+    if args.optimiser_seed is not None:
+        integer(args.optimiser_seed, "--optimiser-seed", lo=0)
     if args.workers is not None:
         integer(args.workers, "--workers", lo=1)
     horizon = positive(HORIZON if args.horizon is None else args.horizon, "--horizon")
@@ -65,16 +124,26 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     def progress(done: int, budget: int, best: float) -> None:
         if not args.quiet:
-            print(f"tune {ctrl}: {done}/{budget} simulations, best objective {best:.6g}",
+            print(f"tune {ctrl}: {done}/{budget} simulations (max), best objective {best:.6g}",
                   file=sys.stderr, flush=True)  # fmt: skip
 
-    res = tune(args.scenario, controller=ctrl, budget=args.budget,
+    res = tune(args.scenario, controller=ctrl, min_budget=rule.min_budget,
+               max_budget=rule.max_budget, rtol=rule.rtol, window=rule.window,
                tuning_seeds=args.tuning_seeds, t_end=horizon, step=step,
+               optimiser_seed=args.optimiser_seed, command=_command(args),
                workers=args.workers, scheduler=args.scheduler, progress=progress)  # fmt: skip
     write_json(out, json_ready(res))
+    state = "converged" if res["converged"] else f"not converged ({res['stop_reason']})"
     print(
         f"tune {ctrl} on {args.scenario}: objective {res['objective_initial']:.6g} -> "
-        f"{res['objective_final']:.6g} in {res['simulations']} simulations; wrote {out}"
+        f"{res['objective_final']:.6g} in {res['candidates']} candidates, "
+        f"{res['simulations']} simulations, {state}; wrote {out}"
     )
     print(json.dumps(res["gains"]), file=sys.stderr if args.quiet else sys.stdout)
+    blown = res["blowups_on_tuning_seeds"]
+    if blown:
+        print(f"fodesign: tune {ctrl}: the best candidate (objective "
+              f"{res['objective_final']:.6g}) still blows up on tuning seeds "
+              f"{', '.join(map(str, blown))}", file=sys.stderr)  # fmt: skip
+        return EXIT_CONDITIONS_FAIL
     return EXIT_OK

@@ -15,12 +15,18 @@ The fair comparison (issue 13) gives every controller the same optimiser, object
   :data:`EFFORT_WEIGHT`; a blow-up at ``t_b`` scores ``BLOWUP_PENALTY * (2 - t_b / T)`` (worse
   than any completed run, and a later blow-up is better, so the optimiser has a slope out of the
   unstable region). The objective of a candidate is the mean of ``J`` over the tuning seeds.
-- **Optimiser** (:func:`tune`), in the unit cube of the parameters (log scale where stated):
-  the scenario's own values, a Latin hypercube of :data:`EXPLORE_SHARE` of the candidates run as
-  one parallel batch (a start that blows up, as the paper's PID gains do, still finds the stable
-  region), then bounded Nelder--Mead (``scipy.optimize.minimize``) from the best point,
-  restarted with a halved simplex while the budget lasts. The **budget** is
-  a number of simulations (candidates times tuning seeds), the initial point included.
+- **Optimiser** (:func:`minimise`), in the unit cube of the parameters (log scale where
+  stated): the scenario's own values, a Latin hypercube of :data:`EXPLORE_SHARE` of the minimum
+  budget's candidates run as one parallel batch (a start that blows up, as the paper's PID gains
+  do, still finds the stable region), then bounded Nelder--Mead (``scipy.optimize.minimize``)
+  from the best point, restarted with a halved simplex. Budgets are numbers of simulations
+  (candidates times tuning seeds), the initial point included.
+- **Stopping rule** (:class:`StoppingRule`, issue 21): the same for every controller. Once
+  ``min_budget`` simulations are spent, stop when the best-so-far objective improved by less
+  than ``rtol`` (default 1 %) over the last ``window`` (default 30 %) of the candidates
+  (``converged``); else stop at ``max_budget`` (not converged). A tune file records both, the
+  best-so-far curve and the reason it stopped, and its :func:`provenance` (command, budget,
+  seeds, optimiser, versions and :func:`formulation_sha256` of what it was tuned on).
 - **Parameters** (:data:`TUNABLES`): per controller id the scenario-data paths the tuner sets.
   The proposed controller's free parameters are its adaptation rates (15) in three groups
   (gamma3-4 of the sign terms, gamma5-6 of the fuzzy weights, gamma7-8 of beta and mu) and the
@@ -44,8 +50,9 @@ from fodesign.options import integer, positive
 from fodesign.registry import Registry
 
 __all__ = [
-    "EFFORT_WEIGHT", "EVALUATION_OFFSET", "TUNABLES", "Parameter", "case_objective",
-    "draws_campaign", "explicit_defaults", "json_ready", "tune",
+    "EFFORT_WEIGHT", "EVALUATION_OFFSET", "TUNABLES", "Optimum", "Parameter", "StoppingRule",
+    "budget_rule", "case_objective", "draws_campaign", "explicit_defaults",
+    "formulation_sha256", "json_ready", "minimise", "objective_of", "provenance", "tune",
 ]  # fmt: skip
 
 #: lambda of the objective: the proposed controller's effort at the shipped gains of
@@ -57,7 +64,9 @@ BLOWUP_PENALTY = 1e6
 EVALUATION_OFFSET = 1000
 #: Campaign seed of the fair comparison's draws (the date the protocol was fixed).
 DRAWS_SEED = 20261215
-#: Share of the candidates spent on the Latin-hypercube start (the rest: Nelder--Mead).
+#: Seed of the optimiser's Latin hypercube (a second seed measures the verdicts' stability).
+OPTIMISER_SEED = DRAWS_SEED
+#: Share of the minimum budget's candidates spent on the Latin-hypercube start.
 EXPLORE_SHARE = 0.4
 #: Standard deviation of the leaders' random starts (state units).
 LEADER_SPREAD = 0.1
@@ -69,10 +78,12 @@ OBJECTIVE = (
     f"{BLOWUP_PENALTY:g} * (2 - t_b / T)"
 )
 OPTIMISER = (
-    "the scenario's values, then a Latin hypercube (scipy.stats.qmc, 40 % of the candidates, "
-    "one parallel batch), then scipy.optimize.minimize(method='Nelder-Mead') with bounds from "
-    "the best point, restarted with a halved simplex until the budget (simulations) is spent; "
-    "all in the unit cube of the parameters (log scale where marked)"
+    "the scenario's values, then a Latin hypercube (scipy.stats.qmc, 40 % of the minimum "
+    "budget's candidates, one parallel batch), then scipy.optimize.minimize(method="
+    "'Nelder-Mead') with bounds from the best point, restarted with a halved simplex, until the "
+    "stopping rule (best-so-far improved by < rtol over the last window of the candidates, "
+    "after min_budget) or max_budget simulations; all in the unit cube of the parameters (log "
+    "scale where marked)"
 )
 
 
@@ -304,25 +315,328 @@ def json_ready(x: object) -> object:
     return x
 
 
-# ----------------------------------------------------------------------------- the optimiser
-class _Budget(Exception):
-    """The budget is spent (ends the current Nelder--Mead run)."""
+# ----------------------------------------------------------------------------- stopping rule
+@dataclass(frozen=True)
+class StoppingRule:
+    """When the tuner stops (issue 21): the same rule and limits for every controller.
+
+    After every batch of candidates, once at least ``min_budget`` simulations are spent, the
+    tuner stops *converged* when the best-so-far objective ``b`` improved by less than ``rtol``
+    (relative) over the last ``window`` fraction of the candidates:
+    ``b[c - 1 - k] - b[c - 1] < rtol |b[c - 1 - k]|`` with ``k = ceil(window c)`` of ``c``
+    candidates, and ``k`` at least one Nelder--Mead simplex (``d + 1`` candidates in ``d``
+    parameters: a simplex that has not moved yet is no evidence of convergence -- measured: on
+    a 3-parameter quadratic the bare rule stopped at 10 candidates, 68 % above the optimum). A
+    best-so-far at or above ``ceiling`` (a blow-up score) never counts as converged. It stops
+    *unconverged* when the next candidate would exceed ``max_budget``. Budgets are simulations
+    (candidates times tuning seeds).
+    """
+
+    min_budget: int
+    max_budget: int
+    rtol: float = 0.01
+    window: float = 0.3
+    ceiling: float = math.inf
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.rtol, int | float) and math.isfinite(self.rtol)
+                and self.rtol > 0):  # fmt: skip
+            raise ScenarioError("--rtol", f"expected a number > 0, got {echo(self.rtol)}")
+        if not (isinstance(self.window, int | float) and 0 < self.window < 1):
+            raise ScenarioError("--window", f"expected a fraction in (0, 1), got "
+                                            f"{echo(self.window)}")  # fmt: skip
+        integer(self.min_budget, "--min-budget", lo=1)
+        integer(self.max_budget, "--max-budget", lo=1)
+        if self.min_budget > self.max_budget:
+            msg = f"expected at most --max-budget ({self.max_budget}), got {self.min_budget}"
+            raise ScenarioError("--min-budget", msg)
+
+    def satisfied(self, best_so_far: Sequence[float], *, min_window: int = 1) -> bool:
+        """Whether the curve's last ``window`` fraction (at least ``min_window`` candidates)
+        improved by less than ``rtol``."""
+        c = len(best_so_far)
+        k = max(1, int(min_window), math.ceil(self.window * c))
+        if c <= k:
+            return False
+        old, new = float(best_so_far[c - 1 - k]), float(best_so_far[-1])
+        if not math.isfinite(new) or new >= self.ceiling:
+            return False
+        return old - new < self.rtol * abs(old)
+
+    def as_dict(self) -> dict:
+        """The rule as recorded in a tune file."""
+        return {"min_budget": self.min_budget, "max_budget": self.max_budget, "rtol": self.rtol,
+                "window": self.window}  # fmt: skip
+
+
+#: Defaults of the rule (issue 21): 1 % over the last 30 % of the candidates.
+RTOL, WINDOW = 0.01, 0.3
+#: Default limits in candidates (times the tuning seeds: the budgets in simulations).
+MIN_CANDIDATES, MAX_CANDIDATES = 30, 150
+
+
+def budget_rule(*, budget: int | None = None, min_budget: int | None = None,
+                max_budget: int | None = None, n_seeds: int, rtol: float = RTOL,
+                window: float = WINDOW) -> StoppingRule:  # fmt: skip
+    """The stopping rule from the options (``budget`` = a fixed budget: ``min = max = budget``).
+
+    Without limits, :data:`MIN_CANDIDATES` and :data:`MAX_CANDIDATES` candidates; one limit
+    alone clips the other's default to it. Every budget must fit one candidate (``n_seeds``).
+    """
+    if budget is not None:
+        if min_budget is not None or max_budget is not None:
+            raise ScenarioError("--budget", "expected either --budget (a fixed budget) or "
+                                            "--min-budget/--max-budget, got both")  # fmt: skip
+        min_budget = max_budget = integer(budget, "--budget", lo=n_seeds)
+    for name, v in (("--min-budget", min_budget), ("--max-budget", max_budget)):
+        if v is not None:
+            integer(v, name, lo=n_seeds)
+    if min_budget is None:
+        min_budget = MIN_CANDIDATES * n_seeds
+        min_budget = min_budget if max_budget is None else min(min_budget, max_budget)
+    if max_budget is None:
+        max_budget = max(MAX_CANDIDATES * n_seeds, min_budget)
+    return StoppingRule(int(min_budget), int(max_budget), rtol=rtol, window=window,
+                        ceiling=BLOWUP_PENALTY)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Optimum:
+    """What :func:`minimise` found: the best point and how the search went."""
+
+    x: np.ndarray
+    value: float
+    history: tuple[float, ...]
+    best_so_far: tuple[float, ...]
+    simulations: int
+    converged: bool
+    stop_reason: str
+
+    @property
+    def candidates(self) -> int:
+        """Distinct points evaluated."""
+        return len(self.history)
+
+
+class _Stop(Exception):
+    """The rule or the budget ends the search (ends the current Nelder--Mead run)."""
+
+
+def minimise(
+    evaluate: Callable[[list[np.ndarray]], list[float]],
+    x0: np.ndarray,
+    *,
+    rule: StoppingRule,
+    per_candidate: int = 1,
+    seed: int | None = None,
+    on_batch: Callable[[int, float], object] | None = None,
+) -> Optimum:
+    """Minimise over the unit cube: ``x0``, a Latin hypercube, Nelder--Mead with restarts.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(points) -> values``: a batch of new points of ``[0, 1]^d`` (evaluated
+        together, e.g. in parallel), each worth ``per_candidate`` simulations.
+    x0 : array
+        The start (the scenario's own values), evaluated first.
+    rule : StoppingRule
+        When to stop (the same for every controller).
+    per_candidate : int
+        Simulations per candidate (the tuning seeds).
+    seed : int, optional
+        Seed of the Latin hypercube (default :data:`OPTIMISER_SEED`).
+    on_batch : callable, optional
+        ``on_batch(simulations, best)`` after each batch.
+
+    Returns
+    -------
+    Optimum
+        The best point, its value, every candidate's value, the best-so-far curve, and why
+        the search stopped: ``"converged"``, ``"max_budget"`` or ``"simplex collapsed"``.
+    """
+    from scipy.optimize import minimize
+    from scipy.stats import qmc
+
+    cache: dict[tuple, float] = {}
+    history: list[float] = []
+    curve: list[float] = []
+    x0 = np.clip(np.asarray(x0, dtype=float), 0.0, 1.0)
+    st = {"sims": 0, "best": math.inf, "x": x0, "reason": None}
+    per = int(per_candidate)
+    d = x0.size
+
+    def batch(xs: Sequence[np.ndarray]) -> list[float]:
+        xs = [np.clip(np.asarray(x, dtype=float), 0.0, 1.0) for x in xs]
+        keys = [tuple(np.round(x, 12)) for x in xs]
+        new, seen = [], set()
+        for i, key in enumerate(keys):
+            if key not in cache and key not in seen:
+                new.append(i)
+                seen.add(key)
+        room = (rule.max_budget - st["sims"]) // per
+        if len(new) > room:  # evaluate what fits, then stop
+            new = new[:room]
+            st["reason"] = "max_budget"
+        if new:
+            vals = evaluate([xs[i] for i in new])
+            st["sims"] += len(new) * per
+            for i, j in zip(new, vals, strict=True):
+                cache[keys[i]] = float(j)
+                history.append(float(j))
+                if j < st["best"]:
+                    st["best"], st["x"] = float(j), xs[i]
+                curve.append(st["best"])
+            if on_batch is not None:
+                on_batch(st["sims"], st["best"])
+        if (
+            st["reason"] is None
+            and st["sims"] >= rule.min_budget
+            and rule.satisfied(curve, min_window=d + 1)
+        ):
+            st["reason"] = "converged"
+        if st["reason"] is not None:
+            raise _Stop
+        return [cache[key] for key in keys]
+
+    try:
+        batch([x0])
+        # the space-filling start: a Latin hypercube of EXPLORE_SHARE of the minimum budget's
+        # candidates, one batch (every worker busy), before Nelder--Mead refines the best point
+        m = max(1, int(EXPLORE_SHARE * (rule.min_budget // per)))
+        batch(list(qmc.LatinHypercube(d=d, seed=OPTIMISER_SEED if seed is None
+                                      else seed).random(m)))  # fmt: skip
+        scale = 0.25
+        while scale > 1e-3:
+            start = st["x"]
+            minimize(lambda x: batch([x])[0], start, method="Nelder-Mead",
+                     bounds=[(0, 1)] * d,
+                     options={"initial_simplex": _simplex(start, scale), "xatol": 1e-3,
+                              "fatol": 1e-6, "maxfev": 10**6})  # fmt: skip
+            scale /= 2
+        st["reason"] = "simplex collapsed"
+    except _Stop:
+        pass
+    return Optimum(
+        x=st["x"], value=st["best"], history=tuple(history), best_so_far=tuple(curve),
+        simulations=st["sims"], converged=st["reason"] == "converged"
+        or (st["reason"] == "simplex collapsed" and rule.satisfied(curve, min_window=d + 1)),
+        stop_reason=st["reason"],
+    )  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- formulation
+def scenario_data(scenario: str) -> dict:
+    """The scenario's data as the tuner reads it (the parsed base of its draws campaign)."""
+    from fodesign.sweep.draw import parsed_base
+
+    return copy.deepcopy(parsed_base(draws_campaign(scenario).base_text))
+
+
+def _delete(data: dict, path: str) -> None:
+    parts = path.split(".")
+    trail, node = [], data
+    for seg in parts[:-1]:
+        if not isinstance(node, dict) or seg not in node:
+            return
+        trail.append((node, seg))
+        node = node[seg]
+    if isinstance(node, dict):
+        node.pop(parts[-1], None)
+    for parent, seg in reversed(trail):  # prune what the deletion emptied
+        if parent[seg] == {}:
+            del parent[seg]
+
+
+def formulation_sha256(scenario: str, controller: str) -> str:
+    """SHA-256 of what a tune file was tuned on: the scenario's data with the controller's
+    tuned paths (:data:`TUNABLES`) removed, and the controller id.
+
+    Retuning changes only the removed values, so a tuned file keeps its hash; any other edit
+    of the scenario (plant, graph, faults, another controller's settings) or another
+    controller changes it. Canonical JSON (sorted keys) of ``{"scenario", "controller"}``.
+    """
+    import hashlib
+    import json
+
+    ctrl = controller_id(controller)
+    data = scenario_data(scenario)
+    n = int(data.get("n_state", len(data["followers"][0]["initial"])))
+    for p in TUNABLES.get(ctrl)(n):
+        for path in p.paths:
+            _delete(data, path)
+    text = json.dumps({"scenario": data, "controller": ctrl}, sort_keys=True,
+                      separators=(",", ":"), default=str)  # fmt: skip
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def provenance(scenario: str, controller: str, *, command: str | None, rule: StoppingRule,
+               seeds: Sequence[int], seed: int, provisional: bool = False) -> dict:  # fmt: skip
+    """Where a tune file comes from: command, budget, seeds, optimiser, versions, hash."""
+    import datetime as _dt
+
+    from fodesign.versions import package_versions
+
+    v = package_versions(("fodesign", "casadi", "numpy", "scipy"))
+    return {
+        "command": command or f"fodesign.tune.tune({scenario!r}, controller={controller!r})",
+        "budget": rule.as_dict(), "tuning_seeds": list(seeds), "optimiser": OPTIMISER,
+        "optimiser_seed": int(seed), "versions": v,
+        "formulation_sha256": formulation_sha256(scenario, controller),
+        "provisional": bool(provisional),
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    }  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- the tuner
+def _problem(scenario: str, ctrl: str, t_end: float, step: float):
+    """``(params, data, n, campaign)`` of a tuning: the draws with every tuned path written."""
+    probe = draws_campaign(scenario, controller=ctrl, t_end=t_end, step=step)
+    from fodesign.sweep.draw import parsed_base
+
+    raw = copy.deepcopy(parsed_base(probe.base_text))
+    n = int(raw.get("n_state", len(raw["followers"][0]["initial"])))
+    params = TUNABLES.get(ctrl)(n)
+    data = explicit_defaults(raw, params, n)
+    camp = draws_campaign(scenario, controller=ctrl, t_end=t_end, step=step, data=data)
+    return params, data, n, camp
+
+
+def _objectives(camp, variants: list[dict], seeds: list[int], t_end: float,
+                client) -> list[tuple[float, list[str]]]:  # fmt: skip
+    """``(mean J, status per seed)`` of each variant on the tuning seeds."""
+    from fodesign.sweep.runner import run_variants
+
+    rows = run_variants(camp, variants, cases=seeds, client=client).to_dict("records")
+    out = []
+    for k in range(len(variants)):
+        mine = sorted((r for r in rows if r["variant"] == k), key=lambda r: r["case"])
+        out.append((float(np.mean([case_objective(r, t_end) for r in mine])),
+                    [str(r["status"]) for r in mine]))  # fmt: skip
+    return out
 
 
 def tune(
     scenario: str,
     *,
     controller: str,
-    budget: int,
+    budget: int | None = None,
+    min_budget: int | None = None,
+    max_budget: int | None = None,
+    rtol: float = RTOL,
+    window: float = WINDOW,
     tuning_seeds: int | Sequence[int] = 2,
     t_end: float = HORIZON,
     step: float = STEP,
+    optimiser_seed: int | None = None,
+    command: str | None = None,
+    provisional: bool = False,
     client=None,
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[int, int, float], object] | None = None,
 ) -> dict:
-    """Tune ``controller`` on ``scenario`` over the tuning seeds (module docstring).
+    """Tune ``controller`` on ``scenario`` over the tuning seeds until the rule stops it.
 
     Parameters
     ----------
@@ -330,112 +644,122 @@ def tune(
         A built-in scenario name or a scenario file.
     controller : str
         ``"pid"``, ``"type1"``, ``"symbolic"`` (or ``"proposed"``).
-    budget : int
-        Simulations to spend, at least one candidate (``len(tuning_seeds)``).
+    budget : int, optional
+        A fixed budget (``min_budget = max_budget = budget``), the pre-issue-21 interface.
+    min_budget, max_budget : int, optional
+        Limits of the stopping rule in simulations (:func:`budget_rule` for the defaults).
+    rtol, window : float
+        The rule (:class:`StoppingRule`): stop when the best-so-far objective improved by less
+        than ``rtol`` over the last ``window`` fraction of the candidates.
     tuning_seeds : int or sequence of int
         Draw indices of :func:`draws_campaign` below :data:`EVALUATION_OFFSET` (an int ``k``:
         ``0 .. k-1``).
     t_end, step : float
         Horizon and step of each run.
+    optimiser_seed : int, optional
+        Seed of the Latin hypercube (default :data:`OPTIMISER_SEED`).
+    command, provisional
+        Recorded in ``provenance``.
     client, workers, scheduler
         The Dask cluster, as for :func:`fodesign.sweep.run`.
     progress : callable, optional
-        ``progress(simulations_done, budget, best_objective)`` after each candidate.
+        ``progress(simulations_done, max_budget, best_objective)`` after each batch.
 
     Returns
     -------
     dict
         The tune file's content: ``gains`` ({path: value}), ``objective`` (its definition),
-        ``objective_initial``, ``objective_final``, ``budget``, ``simulations``,
-        ``tuning_seeds``, ``controller``, ``scenario``, ``optimiser``, ``parameters`` (name,
-        range, initial and final value each), ``history`` (objective per candidate) and
-        ``wall_time_s``.
+        ``objective_initial``, ``objective_final``, ``budget`` (the maximum), ``rule``,
+        ``simulations``, ``candidates``, ``converged``, ``stop_reason``, ``best_so_far`` (per
+        candidate), ``history`` (objective per candidate), ``blowups_on_tuning_seeds`` (the
+        seeds where the best candidate blew up), ``tuning_seeds``, ``controller``,
+        ``scenario``, ``optimiser``, ``parameters``, ``provenance`` and ``wall_time_s``.
     """
-    from scipy.optimize import minimize
-    from scipy.stats import qmc
-
-    from fodesign.sweep.draw import parsed_base
-    from fodesign.sweep.runner import _client, _close, run_variants
+    from fodesign.sweep.runner import _client, _close
 
     t0 = time.perf_counter()
     ctrl = controller_id(controller)
     seeds = _check_seeds(tuning_seeds)
-    budget = integer(budget, "--budget", lo=len(seeds))
-    probe = draws_campaign(scenario, controller=ctrl, t_end=t_end, step=step)
-    raw = copy.deepcopy(parsed_base(probe.base_text))
-    n = int(raw.get("n_state", len(raw["followers"][0]["initial"])))
-    params = TUNABLES.get(ctrl)(n)
-    data = explicit_defaults(raw, params, n)
-    camp = draws_campaign(scenario, controller=ctrl, t_end=t_end, step=step, data=data)
+    rule = budget_rule(budget=budget, min_budget=min_budget, max_budget=max_budget,
+                       n_seeds=len(seeds), rtol=rtol, window=window)  # fmt: skip
+    seed = OPTIMISER_SEED
+    if optimiser_seed is not None:
+        seed = integer(optimiser_seed, "--optimiser-seed", lo=0)
+    params, data, n, camp = _problem(scenario, ctrl, t_end, step)
     v0 = current_values(data, params)
     x0 = np.array([p.to_unit(v) for p, v in zip(params, v0, strict=True)])
-    cache: dict[tuple, float] = {}
-    history: list[float] = []
-    state = {"sims": 0, "best": math.inf, "best_x": x0}
+    key0 = tuple(np.round(np.clip(x0, 0.0, 1.0), 12))
+    statuses: dict[tuple, list[str]] = {}
+
+    def values(x: np.ndarray) -> list[float]:
+        # the start is the scenario's own values exactly (not a round trip through the cube)
+        if tuple(np.round(x, 12)) == key0:
+            return [float(v) for v in v0]
+        return [p.from_unit(v) for p, v in zip(params, x, strict=True)]
+
     owned = False
     if client is None:
         client, owned = _client(scheduler, workers)
 
-    def evaluate(xs: Sequence[np.ndarray]) -> list[float]:
-        """Objectives of candidates (unit cube), new ones in one batch; raises _Budget."""
-        xs = [np.clip(np.asarray(x, dtype=float), 0.0, 1.0) for x in xs]
-        keys = [tuple(np.round(x, 12)) for x in xs]
-        new = [i for i, key in enumerate(keys) if key not in cache]
-        if state["sims"] + len(new) * len(seeds) > budget:
-            raise _Budget
-        if new:
-            cands = [[p.from_unit(v) for p, v in zip(params, xs[i], strict=True)] for i in new]
-            rows = run_variants(camp, [variant(c, params, data, n) for c in cands], cases=seeds,
-                                client=client).to_dict("records")  # fmt: skip
-            state["sims"] += len(new) * len(seeds)
-            for k, i in enumerate(new):
-                j = float(np.mean([case_objective(r, t_end) for r in rows if r["variant"] == k]))
-                cache[keys[i]] = j
-                history.append(j)
-                if j < state["best"]:
-                    state["best"], state["best_x"] = j, xs[i]
-            if progress is not None:
-                progress(state["sims"], budget, state["best"])
-        return [cache[key] for key in keys]
+    def evaluate(xs: list[np.ndarray]) -> list[float]:
+        res = _objectives(camp, [variant(values(x), params, data, n) for x in xs], seeds, t_end,
+                          client)  # fmt: skip
+        for x, (_, st) in zip(xs, res, strict=True):
+            statuses[tuple(np.round(x, 12))] = st
+        return [j for j, _ in res]
+
+    def on_batch(sims: int, best: float) -> None:
+        if progress is not None:
+            progress(sims, rule.max_budget, best)
 
     try:
-        j0 = evaluate([x0])[0]
-        # the space-filling start: a Latin hypercube of EXPLORE_SHARE of the candidates, one
-        # batch (every worker busy), before Nelder--Mead refines the best point
-        m = min(int(EXPLORE_SHARE * (budget // len(seeds))), budget // len(seeds) - 1)
-        if m >= 1:
-            evaluate(list(qmc.LatinHypercube(d=len(params), seed=DRAWS_SEED).random(m)))
-        scale, start = 0.25, state["best_x"]
-        while state["sims"] + len(seeds) <= budget and scale > 1e-3:
-            try:
-                minimize(lambda x: evaluate([x])[0], start, method="Nelder-Mead",
-                         bounds=[(0, 1)] * len(params),
-                         options={"initial_simplex": _simplex(start, scale), "xatol": 1e-3,
-                                  "fatol": 1e-6, "maxfev": 10**6})  # fmt: skip
-            except _Budget:
-                break
-            start, scale = state["best_x"], scale / 2
+        opt = minimise(evaluate, x0, rule=rule, per_candidate=len(seeds), seed=seed,
+                       on_batch=on_batch)  # fmt: skip
     finally:
         if owned:
             _close(client)
-    init = [float(v) for v in v0]  # the scenario's own values, exactly
-    best = (
-        init
-        if np.array_equal(state["best_x"], x0)
-        else [p.from_unit(v) for p, v in zip(params, state["best_x"], strict=True)]
-    )
+    init = [float(v) for v in v0]
+    best = values(opt.x)
+    blown = [s for s, st in zip(seeds, statuses[tuple(np.round(opt.x, 12))], strict=True)
+             if st != "ok"]  # fmt: skip
     return {
         "scenario": str(scenario), "controller": ctrl,
         "gains": variant(best, params, data, n),
-        "objective": OBJECTIVE, "objective_initial": j0, "objective_final": state["best"],
-        "budget": budget, "simulations": state["sims"], "tuning_seeds": seeds,
-        "draws_seed": DRAWS_SEED, "horizon": float(t_end), "step": float(step),
-        "optimiser": OPTIMISER,
+        "objective": OBJECTIVE, "objective_initial": opt.history[0],
+        "objective_final": opt.value, "budget": rule.max_budget, "rule": rule.as_dict(),
+        "simulations": opt.simulations, "candidates": opt.candidates,
+        "converged": opt.converged, "stop_reason": opt.stop_reason,
+        "best_so_far": list(opt.best_so_far), "blowups_on_tuning_seeds": blown,
+        "tuning_seeds": seeds, "draws_seed": DRAWS_SEED, "horizon": float(t_end),
+        "step": float(step), "optimiser": OPTIMISER,
         "parameters": [{"name": p.name, "paths": list(p.paths), "lo": p.lo, "hi": p.hi,
                         "log": p.log, "initial": a, "final": b}
                        for p, a, b in zip(params, init, best, strict=True)],
-        "history": history, "wall_time_s": time.perf_counter() - t0,
+        "history": list(opt.history),
+        "provenance": provenance(scenario, ctrl, command=command, rule=rule, seeds=seeds,
+                                 seed=seed, provisional=provisional),
+        "wall_time_s": time.perf_counter() - t0,
     }  # fmt: skip
+
+
+def objective_of(tuned: dict, *, client=None, workers: int | None = None,
+                 scheduler: str | None = None) -> float:  # fmt: skip
+    """A tune file's gains re-evaluated on its tuning seeds: the mean ``J`` (module docstring)
+    the tuner recorded as ``objective_final``, recomputed the same way."""
+    from fodesign.sweep.runner import _client, _close
+
+    ctrl = controller_id(tuned["controller"])
+    t_end = float(tuned.get("horizon", HORIZON))
+    _, _, _, camp = _problem(tuned["scenario"], ctrl, t_end, float(tuned.get("step", STEP)))
+    seeds = _check_seeds(list(tuned["tuning_seeds"]))
+    owned = False
+    if client is None:
+        client, owned = _client(scheduler, workers)
+    try:
+        return _objectives(camp, [tuned["gains"]], seeds, t_end, client)[0][0]
+    finally:
+        if owned:
+            _close(client)
 
 
 def _simplex(x: np.ndarray, scale: float) -> np.ndarray:

@@ -125,3 +125,20 @@ def test_cli_writes_the_tune_file_with_the_issue_keys(tmp_path, capsys):
     assert (
         np.isfinite(doc["objective_final"]) and doc["objective_final"] <= doc["objective_initial"]
     )
+
+
+def test_cli_says_when_the_best_candidate_still_blows_up_and_exits_1(tmp_path, capsys):
+    # the paper's PID gains blow up on repaired within 0.5 s; a budget of one candidate keeps them
+    out = tmp_path / "pid.json"
+    code = main(["tune", "repaired", "--controller", "pid", "--budget", "1", "--tuning-seeds",
+                 "1", "--horizon", "0.5", "--workers", "1", "-q", "--out", str(out)])  # fmt: skip
+    err = capsys.readouterr().err
+    doc = json.loads(out.read_text())
+    assert code == 1 and doc["blowups_on_tuning_seeds"] == [0]
+    assert "still blows up on tuning seeds 0" in err
+    assert f"{doc['objective_final']:.6g}" in err and doc["objective_final"] > BLOWUP_PENALTY
+    assert doc["converged"] is False and doc["stop_reason"] == "max_budget"
+    assert doc["candidates"] == 1 and doc["simulations"] == 1 and len(doc["best_so_far"]) == 1
+    prov = doc["provenance"]
+    assert prov["command"].startswith("fodesign tune repaired --controller pid --budget 1")
+    assert set(prov["versions"]) >= {"fodesign", "casadi"} and len(prov["formulation_sha256"]) == 64
