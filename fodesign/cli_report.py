@@ -22,25 +22,27 @@ def cmd_report(args: argparse.Namespace) -> int:
     from fodesign.options import positive_options
     from fodesign.report.build import build_report, resolve_scenarios, sweep_plan, write_report
 
+    t0 = time.perf_counter()  # the whole command's wall time (issue 21)
     # validate every option before anything runs or is written
     positive_options(("--t-end", args.t_end), ("--scaling-horizon", args.scaling_horizon))
     out = check_output_dir(args.out, "--out")
     resolve_scenarios(args.scenario)  # unknown name / invalid file: exit 2 before any work
     sweep_plan(args.scenario, quick=args.quick, scaling_horizon=args.scaling_horizon)
-    t0 = time.perf_counter()
+    files = _tune_files(args)  # every tune file read and its formulation hash checked: exit 2
     parts = [args.scenario, "--out", str(out)]
     parts += (["--t-end", f"{args.t_end:g}"] if args.t_end is not None else []) + (
         ["--quick"] if args.quick else []
     )
     parts += ["--no-fair-comparison"] if args.no_fair_comparison else []
     parts += ["--tuned", args.tuned] if args.tuned else []
+    parts += ["--retune"] if args.retune else []
     if args.scaling_horizon is not None:
         parts += ["--scaling-horizon", f"{args.scaling_horizon:g}"]
     command = "fodesign report " + " ".join(shlex.quote(a) for a in parts)
-    fair = _fair_comparison(args)
+    fair = _fair_comparison(args, files, command)
     report = build_report(args.scenario, t_end=args.t_end, quick=args.quick, command=command,
                           scaling_horizon=args.scaling_horizon, fair_comparison=fair,
-                          progress=not args.quiet)  # fmt: skip
+                          progress=not args.quiet, command_started=t0)  # fmt: skip
     write_report(report, out)
     counts: dict[str, int] = {}
     for c in report.claims:
@@ -62,24 +64,64 @@ def cmd_report(args: argparse.Namespace) -> int:
     return EXIT_CONDITIONS_FAIL if broken else EXIT_OK
 
 
-def _fair_comparison(args: argparse.Namespace) -> dict | None:
-    """The report's fair comparison (issue 13), unless ``--no-fair-comparison``."""
+def _tune_files(args: argparse.Namespace) -> tuple[dict | None, bool]:
+    """``(files, shipped)``: the tune files the fair comparison evaluates -- the shipped ones by
+    default, ``--tuned DIR``'s, or none with ``--retune`` -- each checked now (protocol and
+    formulation hash), so a stale file is exit 2 before any work."""
     if args.no_fair_comparison:
-        return None
+        return None, False
+    from fodesign.compare.fair import (
+        FULL,
+        QUICK,
+        check_tune_files,
+        fair_scenarios,
+        shipped_files,
+        tuned_from,
+    )
+    from fodesign.errors import ScenarioError
+
     if args.workers is not None:
         from fodesign.options import integer
 
         integer(args.workers, "--workers", lo=1)
-    from fodesign.compare.fair import FULL, QUICK, fair_comparison, fair_scenarios, tuned_from
+    if args.retune and args.tuned:
+        raise ScenarioError("--retune", "expected either --retune or --tuned DIR, got both")
+    if args.retune:
+        return None, False
+    names = fair_scenarios(args.scenario)
+    opts = QUICK if args.quick else FULL
+    if args.tuned:
+        files = tuned_from(args.tuned, names)
+        check_tune_files(files, opts, "--tuned")
+        return files, False
+    files = shipped_files(names)
+    check_tune_files(files, opts)
+    return files, True
+
+
+def _fair_comparison(args: argparse.Namespace, files: tuple[dict | None, bool],
+                     command: str) -> dict | None:  # fmt: skip
+    """The report's fair comparison (issue 13), unless ``--no-fair-comparison``."""
+    if args.no_fair_comparison:
+        return None
+    from fodesign.compare.fair import (
+        FULL,
+        QUICK,
+        fair_comparison,
+        fair_scenarios,
+        shipped_stability,
+    )
 
     names = fair_scenarios(args.scenario)
-    tuned = tuned_from(args.tuned, names) if args.tuned else None
+    tuned, shipped = files
 
     def say(line: str) -> None:
         if not args.quiet:
             print(f"fodesign report: {line}", file=sys.stderr, flush=True)
 
+    stability = shipped_stability() if shipped else None
     return fair_comparison(names, options=QUICK if args.quick else FULL, tuned_files=tuned,
+                           shipped=shipped, stability=stability, command=command,
                            workers=args.workers, scheduler=args.scheduler, say=say)  # fmt: skip
 
 
@@ -110,10 +152,14 @@ def add_report(sub) -> None:
                          "soe) [s] (default: what fits ~2 minutes; 0.2 with --quick)")  # fmt: skip
     rp.add_argument("--no-fair-comparison", action="store_true",
                     help="skip the fair comparison (tuned controllers judged on held-out seeds, "
-                         "ablations; ~4 min with --quick, ~12 min without)")  # fmt: skip
+                         "ablations)")  # fmt: skip
     rp.add_argument("--tuned", metavar="DIR",
-                    help="reuse the tune files of a previous report (its tuned/ folder) "
-                         "instead of tuning again")  # fmt: skip
+                    help="evaluate the tune files of a previous report (its tuned/ folder) "
+                         "instead of the shipped ones")  # fmt: skip
+    rp.add_argument("--retune", action="store_true",
+                    help="tune every controller afresh (stopping rule, issue 21) instead of "
+                         "evaluating the shipped tune files (fodesign/tuned/); writes "
+                         "DIR/tuned/")  # fmt: skip
     rp.add_argument(
         "--scheduler",
         metavar="ADDRESS",

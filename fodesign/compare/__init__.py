@@ -2,7 +2,8 @@
 
 - :mod:`~fodesign.compare.stats`: :func:`summary` (mean, median, a distribution-free 95 %
   interval of the median, blow-up rate) and :func:`paired_test` (Wilcoxon signed-rank over the
-  evaluation seeds, a blow-up ranked worst, the matched-pairs rank-biserial effect);
+  evaluation seeds, a blow-up ranked worst, the matched-pairs rank-biserial effect) and
+  :func:`holm` (Holm--Bonferroni adjustment within a family of tests, issue 21);
 - :mod:`~fodesign.compare.fair`: the orchestration (tuned baselines, held-out evaluation,
   ablations) whose ``fair_comparison`` dict the report renders.
 
@@ -22,6 +23,8 @@ _EXPORTS = {
     "rank_biserial": "stats",
     "hodges_lehmann": "stats",
     "median_interval": "stats",
+    "holm": "stats",
+    "verdict": "stats",
 }
 
 __all__ = sorted(_EXPORTS)

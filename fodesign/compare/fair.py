@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from fodesign.atomic import write_json
-from fodesign.compare.stats import paired_test, summary
+from fodesign.compare.stats import HOLM, holm, paired_test, summary, verdict
 from fodesign.metrics import TRANSIENT
 from fodesign.options import integer
 from fodesign.tune import (
@@ -42,16 +42,24 @@ from fodesign.tune import (
     HORIZON,
     OBJECTIVE,
     OPTIMISER,
+    RTOL,
     STEP,
     TUNABLES,
+    WINDOW,
+    StoppingRule,
+    budget_rule,
     draws_campaign,
     explicit_defaults,
+    formulation_sha256,
     json_ready,
     set_path,
     tune,
 )
 
-__all__ = ["COMPARED", "METRICS", "QUICK", "FULL", "VARIANTS", "FairOptions", "fair_comparison"]
+__all__ = [
+    "COMPARED", "METRICS", "QUICK", "FULL", "TABLE3_METRICS", "VARIANTS", "FairOptions",
+    "fair_comparison", "shipped_files", "tuning_converged",
+]  # fmt: skip
 
 #: Controllers compared (registry ids); the first is the method under test.
 COMPARED = ("symbolic", "pid", "type1")
@@ -68,6 +76,9 @@ def compared() -> tuple[str, ...]:
 #: objective's ITAE and the control effort.
 METRICS = ("rmse_after_transient", "itae", "settling_time", "overshoot_percent",
            "rejection_onset", "control_effort")  # fmt: skip
+#: Table 3's four columns: the metrics ``outperforms_baselines`` claims (ITAE and effort are in
+#: the tables, but the paper does not claim them); with both baselines, one family of tests.
+TABLE3_METRICS = ("rmse_after_transient", "settling_time", "overshoot_percent", "rejection_onset")
 #: The ablation variants of the proposed law: name -> description.
 VARIANTS = {
     "full": "the tuned proposed law (IT2 basis, observers, adaptive gains, sign terms)",
@@ -85,19 +96,44 @@ MIN_RELATIVE = 0.01
 
 @dataclass(frozen=True)
 class FairOptions:
-    """Budgets of a fair comparison: simulations per tuned controller, seed counts, horizon."""
+    """A fair comparison's protocol: seed counts, the tuner's stopping rule and limits
+    (simulations per tuned controller; ``budget`` = a fixed budget), horizon and step."""
 
-    budget: int
     tuning_seeds: int
     evaluation_seeds: int
+    min_budget: int | None = None
+    max_budget: int | None = None
+    budget: int | None = None
+    rtol: float = RTOL
+    window: float = WINDOW
     horizon: float = HORIZON
     step: float = STEP
 
+    def rule(self) -> StoppingRule:
+        """The stopping rule every controller is tuned with (:func:`fodesign.tune.budget_rule`)."""
+        return budget_rule(budget=self.budget, min_budget=self.min_budget,
+                           max_budget=self.max_budget, n_seeds=self.tuning_seeds,
+                           rtol=self.rtol, window=self.window)  # fmt: skip
 
-#: ``fodesign report --quick``: >= 10 evaluation seeds.
-QUICK = FairOptions(budget=16, tuning_seeds=2, evaluation_seeds=10)
-#: The full report: >= 30 evaluation seeds.
-FULL = FairOptions(budget=48, tuning_seeds=3, evaluation_seeds=30)
+
+#: ``fodesign report --quick``: >= 3 tuning seeds, >= 10 evaluation seeds, 10..30 candidates.
+QUICK = FairOptions(tuning_seeds=3, evaluation_seeds=10, min_budget=3 * 10, max_budget=3 * 30)
+#: The full report: >= 8 tuning seeds, >= 30 evaluation seeds, 30..150 candidates.
+FULL = FairOptions(tuning_seeds=8, evaluation_seeds=30)
+
+
+def check_protocol(quick: FairOptions = QUICK, full: FairOptions = FULL) -> None:
+    """The issue-21 seed counts: >= 8 tuning seeds in the full comparison and >= 3 with
+    ``--quick``, >= 30 and >= 10 held-out seeds (disjointness: :func:`seed_sets`)."""
+    if full.tuning_seeds < 8 or quick.tuning_seeds < 3:
+        raise AssertionError(f"tuning seeds: expected >= 8 (full) and >= 3 (quick), got "
+                             f"{full.tuning_seeds} and {quick.tuning_seeds}")  # fmt: skip
+    if full.evaluation_seeds < 30 or quick.evaluation_seeds < 10:
+        raise AssertionError(f"evaluation seeds: expected >= 30 (full) and >= 10 (quick), got "
+                             f"{full.evaluation_seeds} and {quick.evaluation_seeds}")  # fmt: skip
+
+
+check_protocol()
 
 
 def seed_sets(opts: FairOptions) -> tuple[list[int], list[int]]:
@@ -143,6 +179,80 @@ def tuned_from(folder: str | Path, scenarios: Sequence[str]) -> dict:
 def tune_file_name(scenario: str, controller: str) -> str:
     """``tuned/<scenario>-<controller>.json``: where a report keeps its tune files."""
     return f"tuned/{Path(scenario).stem}-{controller}.json"
+
+
+#: Package folder of the shipped tune files (``<scenario>-<controller>.json``, issue 21).
+SHIPPED = "tuned"
+#: How to make the shipped files again (their provenance records the exact command).
+REGENERATE = "python benchmarks/make_tuned.py"
+
+
+def shipped_path(scenario: str, controller: str):
+    """The shipped tune file of ``scenario`` and ``controller`` (a package resource)."""
+    from importlib import resources
+
+    return resources.files("fodesign").joinpath(SHIPPED, f"{Path(scenario).stem}-{controller}.json")
+
+
+def shipped_files(scenarios: Sequence[str]) -> dict:
+    """``{(scenario, controller): path}`` of the shipped tune files (``fodesign/tuned/``); a
+    missing one is an error naming ``--retune`` (tune afresh instead)."""
+    from fodesign.errors import ScenarioError
+
+    found = {}
+    for sc in scenarios:
+        for ctrl in compared():
+            path = shipped_path(sc, ctrl)
+            if not path.is_file():
+                raise ScenarioError("--retune", f"expected a shipped tune file fodesign/{SHIPPED}/"
+                                    f"{path.name} for {sc}, got none: run with --retune "
+                                    f"(or make it: {REGENERATE})")  # fmt: skip
+            found[(sc, ctrl)] = str(path)
+    return found
+
+
+def shipped_stability() -> dict | None:
+    """The shipped record of ``benchmarks/fair_stability.py`` (``tuned/stability.json``)."""
+    import json
+    from importlib import resources
+
+    f = resources.files("fodesign").joinpath(SHIPPED, "stability.json")
+    return json.loads(f.read_text(encoding="utf-8")) if f.is_file() else None
+
+
+def display_path(path: str | Path) -> str:
+    """A tune file's path as the report cites it (``fodesign/tuned/...`` for a shipped one)."""
+    p = Path(path)
+    return f"fodesign/{SHIPPED}/{p.name}" if p.parent.name == SHIPPED and (
+        p.parent.parent.name == "fodesign") else str(path)  # fmt: skip
+
+
+def check_tune_files(files: dict, opts: FairOptions, field: str | None = None) -> dict:
+    """Every file of ``{(scenario, controller): path}`` read and checked (protocol, formulation
+    hash): ``{(scenario, controller): content}``. A file whose ``formulation_sha256`` no longer
+    matches its scenario and controller is an error naming ``field`` (``--tuned``) or, for a
+    shipped file, the file itself."""
+    from fodesign.errors import ScenarioError
+
+    out = {}
+    for (sc, ctrl), path in files.items():
+        name = field or display_path(path)
+        res = _read_tune_file(path, opts, name)
+        want = formulation_sha256(sc, ctrl)
+        got = (res.get("provenance") or {}).get("formulation_sha256")
+        if got != want:
+            raise ScenarioError(name, f"expected formulation_sha256 {want[:12]}... of {sc} + "
+                                f"{ctrl} in {display_path(path)}, got "
+                                f"{(got or 'none')[:12]}...: the scenario or the law "
+                                f"changed since it was tuned; run with --retune or "
+                                f"{REGENERATE}")  # fmt: skip
+        out[(sc, ctrl)] = res
+    return out
+
+
+def tuning_converged(t: dict) -> bool:
+    """A tune result counts as converged when it says so and is not provisional."""
+    return t.get("converged") is True and not (t.get("provenance") or {}).get("provisional")
 
 
 def write_tune_files(fc: dict, folder: str | Path) -> list[Path]:
@@ -296,7 +406,7 @@ def it2_verdict(tests: list[dict]) -> dict:
     return {"verdict": verdict, "detail": detail}
 
 
-def _read_tune_file(path: str | Path, opts: FairOptions) -> dict:
+def _read_tune_file(path: str | Path, opts: FairOptions, field: str = "--tuned") -> dict:
     """A tune file to evaluate again; one of another protocol (horizon, step) is refused."""
     import json
 
@@ -305,21 +415,64 @@ def _read_tune_file(path: str | Path, opts: FairOptions) -> dict:
     try:
         res = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ScenarioError("--tuned", f"expected a tune file (JSON), got {echo(str(path))} "
+        raise ScenarioError(field, f"expected a tune file (JSON), got {echo(str(path))} "
                                        f"({type(exc).__name__})") from None  # fmt: skip
     if not isinstance(res, dict) or not {"gains", "tuning_seeds"} <= set(res):
-        raise ScenarioError("--tuned", f"expected a tune file with gains and tuning_seeds, got "
+        raise ScenarioError(field, f"expected a tune file with gains and tuning_seeds, got "
                                        f"{echo(str(path))}")  # fmt: skip
     for key, want in (("horizon", opts.horizon), ("step", opts.step)):
         if res.get(key, want) != want:
-            raise ScenarioError("--tuned", f"expected a file tuned with {key} {want:g}, got "
+            raise ScenarioError(field, f"expected a file tuned with {key} {want:g}, got "
                                            f"{res[key]!r} in {echo(str(path))}")  # fmt: skip
     return res
 
 
+class _Progress:
+    """Progress through the whole comparison: simulations done of the planned upper bound
+    (every tuning at its max budget, every evaluation), with an ETA from the rate so far."""
+
+    def __init__(self, planned: int, say: Callable[[str], object], every: float = 10.0) -> None:
+        self.planned, self.done, self.say, self.every = max(int(planned), 1), 0, say, every
+        self.t0 = time.perf_counter()
+        self.last = -math.inf
+
+    def eta(self) -> str:
+        el = time.perf_counter() - self.t0
+        if self.done == 0:
+            return "ETA —"
+        left = el / self.done * max(self.planned - self.done, 0)
+        return f"ETA <= {left / 60:.1f} min" if left >= 60 else f"ETA <= {left:.0f} s"
+
+    def line(self, head: str, *, force: bool = False) -> None:
+        now = time.perf_counter()
+        if force or now - self.last >= self.every:
+            self.last = now
+            self.say(f"{head}; {self.done}/{self.planned} simulations, {self.eta()}")
+
+    def add(self, n: int) -> None:
+        self.done += int(n)
+
+
+def _tuned_record(res: dict, source: str) -> dict:
+    """A tune result with the issue-21 keys (an older file: unknown, so not converged)."""
+    out = dict(res)
+    out["source"] = source
+    out.setdefault("converged", False)
+    out.setdefault("stop_reason", "unknown (the file predates the stopping rule)")
+    out.setdefault("simulations", None)
+    out.setdefault("candidates", len(res.get("history") or []) or None)
+    out.setdefault("best_so_far", [])
+    prov = dict(out.get("provenance") or {})
+    prov.setdefault("command", None)
+    prov.setdefault("formulation_sha256", None)
+    prov.setdefault("versions", {})
+    out["provenance"] = prov
+    return out
+
+
 def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluation: list[int],
-                   client, tuned_files: dict, out: Path | None,
-                   say: Callable[[str], object]) -> dict:  # fmt: skip
+                   client, loaded: dict, out: Path | None, bar: _Progress,
+                   fixed: dict, optimiser_seed: int | None, command: str) -> dict:  # fmt: skip
     from fodesign.metrics import leader_speed
     from fodesign.simulation import adaptive_final
     from fodesign.sweep.draw import parsed_base
@@ -332,24 +485,40 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
     for ctrl in compared():
         data = explicit_defaults(data, TUNABLES.get(ctrl)(n), n)
     tuned, rows = {}, {}
+    name = Path(scenario).stem
+    rule = opts.rule()
     for ctrl in compared():
-        src = tuned_files.get((scenario, ctrl))
+        src = loaded.get((scenario, ctrl))
         if src is None:
-            say(f"fair comparison: tuning {ctrl} on {scenario} ({opts.budget} simulations)")
-            res = tune(scenario, controller=ctrl, budget=opts.budget, tuning_seeds=tuning,
-                       t_end=opts.horizon, step=opts.step, client=client)  # fmt: skip
-            res["file"] = tune_file_name(scenario, ctrl)
+            lo, hi = fixed.get((name, ctrl), (rule.min_budget, rule.max_budget))
+            done0 = bar.done
+
+            def progress(sims: int, budget: int, best: float, _c=ctrl, _d=done0) -> None:
+                bar.done = _d + sims
+                bar.line(f"fair comparison: tuning {_c} on {name}: {sims // len(tuning)}/"
+                         f"{budget // len(tuning)} candidates (max), best {best:.4g}")  # fmt: skip
+
+            bar.line(f"fair comparison: tuning {ctrl} on {name} ({lo}..{hi} simulations)",
+                     force=True)  # fmt: skip
+            res = tune(scenario, controller=ctrl, min_budget=lo, max_budget=hi, rtol=opts.rtol,
+                       window=opts.window, tuning_seeds=tuning, t_end=opts.horizon,
+                       step=opts.step, optimiser_seed=optimiser_seed, client=client,
+                       progress=progress, command=command)  # fmt: skip
+            bar.done = done0 + hi  # the plan counted the maximum
+            res = _tuned_record(res, "tuned") | {"file": tune_file_name(scenario, ctrl)}
             if out is not None:
                 write_json(out / res["file"], json_ready(res))
         else:
-            res = _read_tune_file(src, opts) | {"file": str(src)}
+            res = _tuned_record(src["content"], src["source"]) | {"file": src["file"]}
         if set(res["tuning_seeds"]) & set(evaluation):
             raise AssertionError(f"{ctrl}: tuned on an evaluation seed")
         tuned[ctrl] = res
         camp = draws_campaign(scenario, controller=ctrl, t_end=opts.horizon, step=opts.step,
                               data=data)  # fmt: skip
-        say(f"fair comparison: evaluating {ctrl} on {len(evaluation)} held-out seeds")
+        bar.line(f"fair comparison: evaluating {ctrl} on {len(evaluation)} held-out seeds of "
+                 f"{name}", force=True)  # fmt: skip
         df = run_variants(camp, [res["gains"]], cases=evaluation, client=client)
+        bar.add(len(evaluation))
         rows[ctrl] = df.to_dict("records")
     gains = tuned["symbolic"]["gains"]
     camp = draws_campaign(scenario, controller="symbolic", t_end=opts.horizon, step=opts.step,
@@ -357,8 +526,10 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
     nominal = _nominal_run(data, gains, camp, tuning[0], opts.horizon, opts.step)
     frozen = adaptive_final(nominal) if nominal.blowup is None else {}
     variants = _variants(gains, frozen)
-    say(f"fair comparison: {len(variants)} ablations on {len(evaluation)} held-out seeds")
+    bar.line(f"fair comparison: {len(variants)} ablations on {len(evaluation)} held-out seeds "
+             f"of {name}", force=True)  # fmt: skip
     df = run_variants(camp, list(variants.values()), cases=evaluation, client=client)
+    bar.add(len(variants) * len(evaluation))
     abl = {"full": rows["symbolic"]}
     for k, name in enumerate(variants):
         abl[name] = df[df["variant"] == k].to_dict("records")
@@ -367,12 +538,41 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
     return {"tuned": tuned, "rows": rows, "ablations": abl, "leader_speed": speed}
 
 
+def _families(tests: list[dict], alpha: float) -> None:
+    """Holm--Bonferroni within each ``family`` (in place): ``p_holm`` beside ``p_value``, the
+    raw verdict kept as ``verdict_raw`` and ``verdict`` read from ``p_holm`` (issue 21)."""
+    groups: dict[str, list[dict]] = {}
+    for t in tests:
+        groups.setdefault(t["family"], []).append(t)
+    for members in groups.values():
+        for t, adj in zip(members, holm([t.get("p_value") for t in members]), strict=True):
+            t["p_holm"] = adj
+            t["verdict_raw"] = t.get("verdict")
+            t["verdict"] = "undefined" if adj is None else verdict(adj, t.get("effect"),
+                                                                    alpha=alpha)  # fmt: skip
+
+
+def family_of(test: dict) -> str:
+    """The family of tests a test belongs to (one claim each): ``outperforms_baselines:<sc>``
+    (Table 3's four metrics x the baselines), ``secondary:<sc>`` (the other metrics against the
+    baselines, no claim), ``ablation:<sc>:<variant>`` (every metric of one ablation)."""
+    sc, against = test["scenario"], test["against"]
+    if test.get("controller") == "full":
+        return f"ablation:{sc}:{against}"
+    return f"{'outperforms_baselines' if test['metric'] in TABLE3_METRICS else 'secondary'}:{sc}"
+
+
 def fair_comparison(
     scenarios: Sequence[str],
     *,
     options: FairOptions = QUICK,
     out: str | Path | None = None,
     tuned_files: dict | None = None,
+    shipped: bool = False,
+    fixed_budgets: dict | None = None,
+    optimiser_seed: int | None = None,
+    stability: dict | None = None,
+    command: str | None = None,
     client=None,
     workers: int | None = None,
     scheduler: str | None = None,
@@ -389,11 +589,23 @@ def fair_comparison(
     out : path, optional
         Folder for the tune files (``<scenario>-<controller>.json``), cited by the report.
     tuned_files : dict, optional
-        ``{(scenario, controller id): tune file}`` to reuse instead of tuning.
+        ``{(scenario, controller id): tune file}`` to evaluate instead of tuning (checked by
+        :func:`check_tune_files`: a formulation hash that does not match is an error).
+    shipped : bool
+        ``tuned_files`` are the shipped ones (:func:`shipped_files`): ``source: "shipped"``.
+    fixed_budgets : dict, optional
+        ``{(scenario stem, controller id): (min_budget, max_budget)}`` overriding the options'
+        limits for that tuning (``benchmarks/fair_stability.py``: twice the converged budget).
+    optimiser_seed : int, optional
+        Seed of the tuner's Latin hypercube (:data:`fodesign.tune.OPTIMISER_SEED`).
+    stability : dict, optional
+        What ``benchmarks/fair_stability.py`` found, recorded as ``stability``.
+    command : str, optional
+        The command recorded in the provenance of the tune files made here.
     client, workers, scheduler
         The Dask cluster, as for :func:`fodesign.sweep.run`.
     say : callable
-        Progress lines.
+        Progress lines (simulations done of the planned upper bound, ETA).
 
     Returns
     -------
@@ -406,12 +618,27 @@ def fair_comparison(
     t0 = time.perf_counter()
     tuning, evaluation = seed_sets(options)
     out = None if out is None else Path(out)
+    field = None if shipped else "--tuned"
+    contents = check_tune_files(tuned_files or {}, options, field)
+    loaded = {key: {"content": contents[key], "source": "shipped" if shipped else "tuned",
+                    "file": display_path(path)}
+              for key, path in (tuned_files or {}).items()}  # fmt: skip
+    fixed = dict(fixed_budgets or {})
+    rule = options.rule()
+    planned = 0
+    for sc in scenarios:
+        for ctrl in compared():
+            if (sc, ctrl) not in loaded:
+                planned += fixed.get((Path(sc).stem, ctrl), (0, rule.max_budget))[1]
+        planned += (len(compared()) + len(VARIANTS) - 1) * len(evaluation)
+    bar = _Progress(planned, say)
     owned = False
     if client is None:
         client, owned = _client(scheduler, workers)
     try:
-        parts = {sc: _scenario_part(sc, options, tuning, evaluation, client, tuned_files or {},
-                                    out, say) for sc in scenarios}  # fmt: skip
+        parts = {sc: _scenario_part(sc, options, tuning, evaluation, client, loaded, out, bar,
+                                    fixed, optimiser_seed, command or "fodesign.compare.fair."
+                                    "fair_comparison") for sc in scenarios}  # fmt: skip
     finally:
         if owned:
             _close(client)
@@ -455,16 +682,28 @@ def fair_comparison(
                 samples[name][variant] = {m: _samples(rows, m) for m in METRICS}
                 blowups[name][variant] = float(np.mean([r["status"] != "ok" for r in rows]))
             ablations.append(entry)
+        for t in abl_tests:
+            t["family"] = family_of(t)
+        _families(abl_tests, 0.05)
         part["it2"] = it2_verdict(abl_tests)
+    for t in tests:
+        t["family"] = family_of(t)
+    _families(tests, 0.05)
+    used = sorted({s for p in parts.values() for t in p["tuned"].values()
+                   for s in t["tuning_seeds"]})  # fmt: skip
+    if set(used) & set(evaluation):
+        raise AssertionError("tuning and evaluation seeds overlap")
     return json_ready({
         "scenarios": [Path(s).stem for s in scenarios], "horizon": options.horizon,
-        "step": options.step, "budget": options.budget, "quick": options == QUICK,
-        "objective": OBJECTIVE, "optimiser": OPTIMISER, "tuning_seeds": tuning,
-        "evaluation_seeds": evaluation,
-        "metrics": list(METRICS), "alpha": 0.05,
+        "step": options.step, "budget": rule.max_budget, "rule": rule.as_dict(),
+        "quick": options == QUICK, "objective": OBJECTIVE, "optimiser": OPTIMISER,
+        "tuning_seeds": used, "evaluation_seeds": evaluation,
+        "source": "shipped" if shipped else ("tuned files" if tuned_files else "tuned"),
+        "metrics": list(METRICS), "alpha": 0.05, "multiplicity": HOLM,
         "tuned": {Path(s).stem: p["tuned"] for s, p in parts.items()},
         "table": table, "tests": tests, "ablations": ablations,
         "it2_verdict": {Path(s).stem: p["it2"] for s, p in parts.items()},
         "leader_speed": {Path(s).stem: p["leader_speed"] for s, p in parts.items()},
-        "samples": samples, "blowups": blowups, "wall_time_s": time.perf_counter() - t0,
+        "samples": samples, "blowups": blowups, "stability": stability,
+        "wall_time_s": time.perf_counter() - t0,
     })  # fmt: skip

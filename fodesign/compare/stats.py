@@ -245,3 +245,51 @@ def paired_test(a: Sequence, b: Sequence, *, blowup_a, blowup_b, alpha: float = 
         "blowups_b": int(my.sum()), "alpha": alpha, "zero_method": ZERO_METHOD,
         "method": "scipy.stats.wilcoxon, two-sided, method='auto'",
     }  # fmt: skip
+
+
+HOLM = ("Holm-Bonferroni step-down adjustment within each family of tests behind one claim "
+        "(Holm 1979): p_holm of the i-th smallest of m p-values = max over j <= i of "
+        "min(1, (m - j + 1) p_(j))")  # fmt: skip
+
+
+def holm(p_values: Sequence) -> list:
+    """Holm--Bonferroni adjusted p-values of one family, in the input order.
+
+    With the defined p-values sorted, ``p_(1) <= ... <= p_(m)``,
+    ``p_holm_(i) = max_{j <= i} min(1, (m - j + 1) p_(j))``; rejecting where ``p_holm < alpha``
+    keeps the family-wise error rate at most alpha (Holm 1979). Tied p-values get the same
+    adjusted value; ``None`` (an undefined test) stays None and does not count in ``m``.
+
+    Parameters
+    ----------
+    p_values : sequence of float or None
+        The raw p-values of one family, each in [0, 1].
+
+    Returns
+    -------
+    list of float or None
+        The adjusted p-values, same order.
+    """
+    ps = [None if p is None else float(p) for p in p_values]
+    for k, p in enumerate(ps):
+        if p is not None and not 0.0 <= p <= 1.0:
+            raise ValueError(f"p_values[{k}]: expected a number in [0, 1], got {p!r}")
+    order = sorted((i for i, p in enumerate(ps) if p is not None), key=lambda i: ps[i])
+    m, running, out = len(order), 0.0, [None] * len(ps)
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * ps[i]))
+        out[i] = running
+    return out
+
+
+def verdict(p: float | None, effect: float | None, *, alpha: float = 0.05) -> str:
+    """The verdict of a (possibly adjusted) p-value: ``outperforms`` iff p < alpha and a lower
+    (effect > 0), ``worse`` iff p < alpha and a higher, else no significant difference;
+    ``undefined`` without a p-value."""
+    if p is None or effect is None:
+        return "undefined"
+    if p < alpha and effect > 0:
+        return "outperforms"
+    if p < alpha and effect < 0:
+        return "worse"
+    return "no significant difference"

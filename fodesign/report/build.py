@@ -271,6 +271,7 @@ def build_report(
     command: str | None = None,
     progress: bool = True,
     fair_comparison: dict | None = None,
+    command_started: float | None = None,
 ) -> Report:
     """Run every part of the report and return it (nothing is written).
 
@@ -294,6 +295,9 @@ def build_report(
         The ``fair_comparison`` dict of :mod:`fodesign.compare.fair` (issue 13): rendered in the
         "Fair comparison" section with its figures, written to ``metrics.json``, and the Table 3
         claims of the scenarios it covers are judged from it.
+    command_started : float, optional
+        ``time.perf_counter()`` when the command started: the recorded wall time is then the
+        whole command's (the fair comparison included), not only this function's (issue 21).
     """
     from fodesign.report.claims import ClaimInputs, evaluate_claims
     from fodesign.report.report_figures import report_figures
@@ -338,6 +342,10 @@ def build_report(
         figures=figures, quick=quick, fair_comparison=fair_comparison,
     )  # fmt: skip
     wall = stage.elapsed
+    if command_started is not None:
+        wall = time.perf_counter() - command_started
+        started = (_dt.datetime.now(_dt.UTC) - _dt.timedelta(seconds=wall)).isoformat(
+            timespec="seconds")  # fmt: skip
     repro = {"command": command or f"fodesign report {scenario}", "started": started,
              "wall_time": wall}  # fmt: skip
     stage(f"computed in {wall:.1f} s")

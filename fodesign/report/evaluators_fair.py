@@ -6,13 +6,18 @@ baselines on evaluation seeds disjoint from the tuning seeds (:func:`fodesign.co
 paired_test`). Where it covers the scenario a claim is measured on:
 
 - ``outperforms_baselines`` holds only where every compared metric's test says
-  ``outperforms`` (p < alpha, proposed lower) against both tuned baselines; it is refuted where a
+  ``outperforms`` (Holm-adjusted p < alpha over the family of Table 3's four metrics x both
+  baselines, proposed lower) against both tuned baselines; it is refuted where a
   baseline is significantly better (``worse``), and not reproduced where the difference is not
   significant (a tie: :data:`TIE_VERDICT`), with the numbers in the evidence;
 - the Table 3 baseline rows (``pid_*``, ``type1_*``) read the tuned baseline's held-out median,
   a blow-up counted as +inf (so a baseline blowing up on half the seeds or more has an infinite
   median), against the paper's value by the usual level rule
   (:func:`fodesign.report.evaluators.at_most`).
+
+A claim depending on a controller whose tuning did not converge (:func:`fodesign.compare.fair.
+tuning_converged`: the stopping rule stopped it at its maximum budget, or the file is
+provisional) is "not checkable" with :data:`NOT_CONVERGED` as its measurement (issue 21).
 
 Elsewhere (no fair comparison, or a scenario it does not cover) the single-run evaluators of
 :mod:`fodesign.report.evaluators` decide, as before.
@@ -26,6 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fodesign.compare.fair import TABLE3_METRICS, tuning_converged
 from fodesign.report import paper
 from fodesign.report.evaluators import Outcome, _f, at_most
 from fodesign.scenario.model import Scenario
@@ -40,13 +46,13 @@ BASELINES = ("pid", "type1")
 TIE_VERDICT = "not reproduced"
 #: A Table 3 metric without a column of its own in the fair comparison reads this one instead.
 METRIC_FALLBACK = {"rmse": "rmse_after_transient"}
-#: The claim is Table 3's: "every metric" means its four columns (ITAE and effort are in the
-#: section's tables, but the paper does not claim them).
-TABLE3_METRICS = ("rmse_after_transient", "settling_time", "overshoot_percent", "rejection_onset")
+#: What a claim depending on a controller whose tuning did not converge measures (issue 21).
+NOT_CONVERGED = "tuning not converged"
 RULE = (
-    "held-out evaluation seeds: Wilcoxon p < alpha in the proposed method's favour on each of "
-    "Table 3's four metrics against both tuned baselines (a blow-up ranks worst); without a fair "
-    "comparison: proposed <= baseline on all four in one run (a blow-up counts as worse)"
+    "held-out evaluation seeds: Wilcoxon p < alpha, Holm-Bonferroni adjusted over the family of "
+    "Table 3's four metrics x both tuned baselines, in the proposed method's favour on each (a "
+    "blow-up ranks worst); not checkable unless every controller's tuning converged; without a "
+    "fair comparison: proposed <= baseline on all four in one run (a blow-up counts as worse)"
 )
 BASELINE_RULE = "at most x1.1 (held-out median of the tuned baseline when a fair comparison ran)"
 
@@ -72,12 +78,32 @@ def _seeds_note(fc: dict) -> str:
 
 
 def _test_text(t: dict) -> str:
-    return (f"{t['metric']} {t['verdict']} (p = {_f(t['p_value'])}, r = {_f(t['effect'])}, "
-            f"Δ = {_f(t.get('median_difference'))})")  # fmt: skip
+    holm = f", p_holm = {_f(t['p_holm'])}" if "p_holm" in t else ""
+    return (f"{t['metric']} {t['verdict']} (p = {_f(t['p_value'])}{holm}, "
+            f"r = {_f(t['effect'])}, Δ = {_f(t.get('median_difference'))})")  # fmt: skip
+
+
+def unconverged(fc: dict, scenario: str, controllers) -> Outcome | None:
+    """ "not checkable (tuning not converged)" when one of ``controllers`` did not converge."""
+    per = fc.get("tuned", {}).get(scenario, {})
+    bad = [(c, per[c]) for c in controllers if c in per and not tuning_converged(per[c])]
+    if not bad:
+        return None
+    why = "; ".join(
+        f"{'proposed' if c == 'symbolic' else paper.ROW_LABELS.get(c, c)}: "
+        f"{'provisional file, ' if (t.get('provenance') or {}).get('provisional') else ''}"
+        f"stopped by {t.get('stop_reason')} after {t.get('simulations')} simulations"
+        for c, t in bad
+    )
+    return Outcome(NOT_CONVERGED, "not checkable",
+                   f"{_seeds_note(fc)}; not checkable ({NOT_CONVERGED}): {why}")  # fmt: skip
 
 
 def fair_outperforms(sc: Scenario, inp: ClaimInputs, fc: dict) -> Outcome:
     """``outperforms_baselines`` from the paired tests of the fair comparison on ``sc``."""
+    stop = unconverged(fc, sc.name, ("symbolic", *BASELINES))
+    if stop is not None:
+        return stop
     tests = [t for t in fc.get("tests", []) if t.get("scenario") == sc.name
              and t.get("controller", "symbolic") == "symbolic"
              and t.get("metric") in TABLE3_METRICS]  # fmt: skip
@@ -93,7 +119,8 @@ def fair_outperforms(sc: Scenario, inp: ClaimInputs, fc: dict) -> Outcome:
         counts.append(f"{wins}/{len(mine)} vs tuned {label}")
         parts.append(f"vs tuned {label}: " + ", ".join(_test_text(t) for t in mine))
     alpha = next((t["alpha"] for t in tests if "alpha" in t), fc.get("alpha", 0.05))
-    ev = (f"{_seeds_note(fc)}; Wilcoxon signed-rank, two-sided, alpha = {alpha:g}, effect = "
+    ev = (f"{_seeds_note(fc)}; Wilcoxon signed-rank, two-sided, alpha = {alpha:g} on "
+          f"Holm-Bonferroni adjusted p over the {len(tests)} tests, effect = "
           f"matched-pairs rank-biserial (> 0: proposed lower), Δ = Hodges-Lehmann median "
           f"difference proposed − baseline; " + "; ".join(parts))  # fmt: skip
     if verdicts == {"outperforms"}:
@@ -128,6 +155,9 @@ def fair_baseline(
         fc = fair_of(inp, sc.name)
         if fc is None:
             return fallback(sc, inp)
+        stop = unconverged(fc, sc.name, (ctrl,))
+        if stop is not None:
+            return stop
         key = metric if metric in fc.get("metrics", ()) else METRIC_FALLBACK.get(metric, metric)
         row = next((r for r in fc.get("table", []) if r.get("scenario") == sc.name
                     and r.get("controller") == ctrl and r.get("metric") == key), None)  # fmt: skip

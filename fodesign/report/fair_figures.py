@@ -101,11 +101,56 @@ def plot_fair_samples(samples: dict, metrics: list[str], *, title: str = "") -> 
     return fig
 
 
+CURVE_CAPTION = ("Tuning curves (issue 21): the best-so-far objective on the tuning seeds "
+                 "against the simulations spent, one line per controller on the same axes; "
+                 "● = stopped by the rule (converged), × = stopped at the maximum budget (not "
+                 "converged); the dashed line is the maximum budget.")  # fmt: skip
+
+
+def plot_tuning_curves(tuned: dict, *, title: str = "") -> MplFigure | None:
+    """Best-so-far objective against simulations for each controller of ``tuned`` (one
+    scenario's ``fair_comparison["tuned"]`` entry), stopping points marked (None: no curve)."""
+    names = [c for c in _order(tuned) if tuned[c].get("best_so_far")]
+    if not names:
+        return None
+    fig = MplFigure(figsize=(6.4, 3.8), layout="constrained")
+    ax = fig.subplots()
+    positive = all(v is not None and float(v) > 0 for c in names for v in tuned[c]["best_so_far"])
+    for c in names:
+        t = tuned[c]
+        per = max(len(t.get("tuning_seeds") or []), 1)
+        y = [float(v) for v in t["best_so_far"]]
+        x = [per * (k + 1) for k in range(len(y))]
+        color = fg.CONTROLLER_COLORS.get(c, "tab:purple")
+        ax.plot(x, y, "-", drawstyle="steps-post", color=color, lw=1.4, label=label(c))
+        ok = t.get("converged") is True
+        ax.plot(x[-1], y[-1], "o" if ok else "x", color=color, ms=8, mfc=color if ok else "none",
+                mew=2)  # fmt: skip
+        if t.get("budget"):
+            ax.axvline(float(t["budget"]), color=color, lw=0.6, ls="--", alpha=0.6)
+    if positive:
+        ax.set_yscale("log")
+    ax.set_xlabel("simulations (candidates × tuning seeds)")
+    ax.set_ylabel("best-so-far objective")
+    ax.grid(True, lw=0.3, alpha=0.5)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=10)
+    return fig
+
+
 def fair_figures(fair: dict) -> list[tuple[str, Figure]]:
     """``(section, Figure)`` per scenario of ``fair["samples"]`` (section ``fair:<scenario>``)."""
     out = []
     n = len(fair.get("evaluation_seeds", []))
     for sc in fair.get("scenarios", []):
+        curves = plot_tuning_curves(fair.get("tuned", {}).get(sc, {}),
+                                    title=f"{sc}: tuning curves")  # fmt: skip
+        if curves is not None:
+            png, svg = fg.render_figure(curves)
+            out.append((SECTION_PREFIX + sc, Figure(f"{sc}_tuning_curves",
+                                                    f"{sc}: tuning curves", CURVE_CAPTION, png,
+                                                    svg)))  # fmt: skip
         samples = fair.get("samples", {}).get(sc)
         if not samples:
             continue

@@ -151,3 +151,27 @@ def test_import_is_light():
     res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                          text=True, timeout=120)  # fmt: skip
     assert res.returncode == 0, res.stderr
+
+
+def test_holm_against_hand_computed_values():
+    from fodesign.compare.stats import holm
+
+    # m = 4: sorted 0.01, 0.02, 0.03, 0.04 -> 4*0.01, max(., 3*0.02), max(., 2*0.03), 1*0.04
+    assert holm([0.03, 0.01, 0.04, 0.02]) == pytest.approx([0.06, 0.04, 0.06, 0.06])
+    # ties: 0.01, 0.01, 0.2 -> 0.03, max(0.03, 0.02) = 0.03, max(0.03, 0.2) = 0.2
+    assert holm([0.01, 0.2, 0.01]) == pytest.approx([0.03, 0.2, 0.03])
+    # p = 1 stays 1, and a large multiple is capped at 1
+    assert holm([1.0, 0.5, 0.001]) == pytest.approx([1.0, 1.0, 0.003])
+    # None (an undefined test) stays None and is not counted in m
+    assert holm([None, 0.02, 0.03]) == pytest.approx([None, 0.04, 0.04])
+    assert holm([]) == [] and holm([0.0]) == [0.0]
+    with pytest.raises(ValueError, match=r"p_values\[1\]"):
+        holm([0.1, 1.5])
+
+
+def test_verdict_reads_the_adjusted_p_value():
+    from fodesign.compare.stats import verdict
+
+    assert verdict(0.04, 0.5) == "outperforms" and verdict(0.06, 0.5) == (
+        "no significant difference")  # fmt: skip
+    assert verdict(0.001, -0.3) == "worse" and verdict(None, 0.2) == "undefined"

@@ -11,6 +11,7 @@ import jsonschema
 import numpy as np
 import pytest
 
+from fodesign.compare.fair import _families, family_of
 from fodesign.compare.stats import paired_test, summary
 from fodesign.report import build
 from fodesign.report.claims import Claim, ClaimInputs, ScenarioOutcome, claim_specs
@@ -63,14 +64,25 @@ def _fair(*, pid_wins_overshoot: bool) -> dict:
         abl_tests = [{"scenario": sc, "metric": m, "controller": "full", "against": "no_fuzzy",
                       **paired_test(s["full"][m], s["no_fuzzy"][m], blowup_a=None,
                                     blowup_b=None)} for m in METRICS]  # fmt: skip
+        for t in abl_tests:
+            t["family"] = family_of(t)
+        _families(abl_tests, 0.05)
         ablations.append({"scenario": sc, "variant": "no_fuzzy",
                           "description": "gamma5 = gamma6 = 0 (fuzzy term off)",
                           "metrics": {m: summary(s["no_fuzzy"][m], blowup=None)
                                       for m in METRICS}, "tests": abl_tests})  # fmt: skip
+    for t in tests:
+        t["family"] = family_of(t)
+    _families(tests, 0.05)
     tuned = {sc: {c: {"gains": {"baselines.pid.kp": 1.7, "baselines.pid.ki": [0.1, 0.2, 0.3]},
                       "objective": "ITAE + 0.01 effort", "objective_initial": 9.5,
                       "objective_final": 1.25, "budget": 40, "tuning_seeds": TUNE,
-                      "file": f"tuned/{sc}_{c}.json"} for c in ("symbolic", "pid", "type1")}
+                      "file": f"tuned/{sc}_{c}.json", "converged": True, "candidates": 10,
+                      "simulations": 40, "stop_reason": "converged", "source": "tuned",
+                      "best_so_far": [9.5, 3.0, 2.0, 1.3, 1.26, 1.25, 1.25, 1.25, 1.25, 1.25],
+                      "provenance": {"command": f"zq-made-by-{c}", "formulation_sha256": "ab" * 32,
+                                     "versions": {"fodesign": "0"}}}
+                  for c in ("symbolic", "pid", "type1")}
              for sc in SCENARIOS}  # fmt: skip
     return {
         "scenarios": SCENARIOS, "horizon": 10.0, "step": 0.001, "quick": True,
@@ -198,7 +210,7 @@ def test_section_renders_in_html_and_markdown_and_writes_its_figures(
 ):
     fair = _fair(pid_wins_overshoot=True)
     figs = tuple(fair_figures(fair))
-    assert [s for s, _ in figs] == ["fair:repaired", "fair:moving"]
+    assert [s for s, _ in figs] == ["fair:repaired"] * 2 + ["fair:moving"] * 2
     spec = _spec("outperforms_baselines")
     inp = _inputs(repaired, fair)
     claim = Claim(spec, "repaired", spec.evaluate(repaired, inp),
@@ -217,7 +229,7 @@ def test_section_renders_in_html_and_markdown_and_writes_its_figures(
         assert "full: " in page  # the ablation verdict names its arm
         assert "coverage 94%" in page  # type-1: 5 runs left, [min, max] covers 1 - 2/32
     assert "figures/repaired_fair_samples.png" in md and "figures/moving_fair_samples.png" in md
-    assert html.count("data:image/png;base64,") == 2
+    assert html.count("data:image/png;base64,") == 4  # tuning curves + samples, per scenario
     monkeypatch.setattr("fodesign.report.sections.build_document", _document)
     written = build.write_report(report, tmp_path / "out")
     png = tmp_path / "out" / "figures" / "repaired_fair_samples.png"
@@ -258,3 +270,57 @@ def test_build_report_carries_the_fair_comparison_end_to_end(tmp_path):
     assert (tmp_path / "r" / "figures" / "moving_fair_samples.svg").exists()
     md = (tmp_path / "r" / "report.md").read_text(encoding="utf-8")
     assert "## Fair comparison" in md and "figures/repaired_fair_samples.png" in md
+
+
+def test_tuning_curves_share_one_axis_and_mark_the_stopping_points():
+    from fodesign.report.fair_figures import plot_tuning_curves
+
+    fair = _fair(pid_wins_overshoot=False)
+    per = fair["tuned"]["repaired"]
+    per["pid"] = dict(per["pid"], converged=False, stop_reason="max_budget",
+                      best_so_far=[9.0, 8.0, 7.0, 6.0, 5.0])  # fmt: skip
+    fig = plot_tuning_curves(per)
+    (ax,) = fig.axes
+    lines = [ln for ln in ax.get_lines() if ln.get_linestyle() == "-"]
+    assert len(lines) == 3 and ax.get_xlabel().startswith("simulations")
+    stops = [ln for ln in ax.get_lines() if ln.get_marker() in ("o", "x")]
+    assert sorted(ln.get_marker() for ln in stops) == ["o", "o", "x"]
+    cross = next(ln for ln in stops if ln.get_marker() == "x")
+    assert list(cross.get_xdata()) == [4 * 5] and list(cross.get_ydata()) == [5.0]  # 4 seeds
+
+
+def test_a_controller_whose_tuning_did_not_converge_makes_its_claims_not_checkable(tmp_path):
+    """Parsed from the written report: metrics.json's claims and report.md's rows."""
+    fair = _fair(pid_wins_overshoot=False)
+    fair["tuned"]["repaired"]["pid"].update(converged=False, stop_reason="max_budget")
+    rep = build.build_report("repaired", quick=True, progress=False, fair_comparison=fair)
+    build.write_report(rep, tmp_path / "r")
+    m = json.loads((tmp_path / "r" / "metrics.json").read_text(encoding="utf-8"))
+    claims = {c["id"]: c for c in m["claims"]}
+    for cid in ("outperforms_baselines", "pid_rmse", "pid_settling"):
+        assert claims[cid]["verdict"] == "not checkable", (cid, claims[cid])
+        assert claims[cid]["measured"] == "tuning not converged"
+        assert "stopped by max_budget" in claims[cid]["evidence"]
+    # a claim that depends only on a converged controller is still judged
+    assert claims["type1_rmse"]["measured"] == "inf"
+    md = (tmp_path / "r" / "report.md").read_text(encoding="utf-8")
+    row = next(ln for ln in md.splitlines() if "outperforms_baselines" in ln and "|" in ln)
+    assert "not checkable" in row and "tuning not converged" in row
+    assert "not converged (max_budget)" in md
+    assert "tuned gains from `tuned/repaired_pid.json`, made by `zq-made-by-pid`" in md
+    assert "figures/repaired_tuning_curves.png" in md
+
+
+def test_outperforms_reads_the_holm_adjusted_p_values(repaired):
+    fair = _fair(pid_wins_overshoot=False)
+    fam = [t for t in fair["tests"] if t["family"] == "outperforms_baselines:repaired"]
+    assert len(fam) == 6  # three Table 3 metrics of the fixture x two baselines
+    # two raw p just under alpha are no win once adjusted: the larger two of six get 2 p
+    for t in fam[:2]:
+        t["p_value"], t["effect"] = 0.04, 0.5
+    _families(fam, 0.05)
+    assert [t["p_holm"] for t in fam[:2]] == pytest.approx([0.08, 0.08])
+    assert {t["verdict"] for t in fam[:2]} == {"no significant difference"}
+    assert {t["verdict_raw"] for t in fam[:2]} == {"outperforms"}
+    o = _spec("outperforms_baselines").evaluate(repaired, _inputs(repaired, fair))
+    assert o.verdict == "not reproduced" and "p_holm = " in o.evidence

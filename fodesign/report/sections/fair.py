@@ -49,32 +49,44 @@ def _rate(x) -> str:
     return "—" if x is None else f"{float(x):.0%}"
 
 
+def _rule(fc: dict) -> str:
+    r = fc.get("rule") or {}
+    if not r:
+        budgets = sorted({t.get("budget") for per in fc.get("tuned", {}).values()
+                          for t in per.values() if t.get("budget") is not None})  # fmt: skip
+        return "budget " + (", ".join(f"{x:g}" for x in budgets) or "—") + " simulations"
+    return (f"until the best-so-far objective improved by less than {100 * r['rtol']:g} % over "
+            f"the last {100 * r['window']:g} % of the candidates (at least one simplex), after "
+            f"at least {r['min_budget']} and at most {r['max_budget']} simulations (candidates × "
+            f"tuning seeds); stopping at the maximum is “not converged”")  # fmt: skip
+
+
 def _method(fc: dict) -> list:
     tu, ev = list(fc.get("tuning_seeds", [])), list(fc.get("evaluation_seeds", []))
-    budgets = sorted({t.get("budget") for per in fc.get("tuned", {}).values() for t in per.values()
-                      if t.get("budget") is not None} or ({fc["budget"]} if fc.get("budget")
-                                                          else set()))  # fmt: skip
     text = rich(
         b("Method."), " Every controller's free parameters (the baselines' gains and scalings, "
         "the proposed method's adaptation rates γ₃..γ₈ and sign slope; ε₁, ε₂ of (18) do not "
         "enter the simulated law) are tuned by the same optimiser on the same "
-        "objective and budget, on tuning seeds only; every verdict below is computed on "
-        "evaluation seeds never seen by the tuner. Objective: ", fc.get("objective", "—"),
-        ". Optimiser: ", fc.get("optimiser", "—"), ". Budget: ",
-        ", ".join(f"{x:g}" for x in budgets) or "—", " simulations per tuning. Seeds: ",
+        "objective with the same stopping rule and limits, on tuning seeds only; every verdict "
+        "below is computed on evaluation seeds never seen by the tuner. Objective: ",
+        fc.get("objective", "—"), ". Optimiser: ", fc.get("optimiser", "—"), ". Stopping: ",
+        _rule(fc), ". Seeds: ",
         f"{len(tu)} tuning, {len(ev)} evaluation. Horizon {num(fc.get('horizon'))} s, step "
         f"h = {num(fc.get('step'))} s", " (quick)" if fc.get("quick") else "",
-        f"; computed in {seconds(fc.get('wall_time_s'))}." if fc.get("wall_time_s") else ".",
+        f"; the comparison took {seconds(fc.get('wall_time_s'))}." if fc.get("wall_time_s")
+        else ".",
     )  # fmt: skip
     stat = rich(
         "Statistics: per controller and metric, mean and median over the runs that did not blow "
         "up, with the ", stats.INTERVAL_METHOD, "; blow-ups as a rate. Paired test per metric: "
         "Wilcoxon signed-rank over the evaluation seeds (two-sided, zero_method = ",
         code(stats.ZERO_METHOD), "), a blow-up ranked worst (replaced by a value above every "
-        "finite value of both arms; both blown up = a tie); \u201coutperforms\u201d needs "
-        "p < α and the proposed method lower. Effect: matched-pairs rank-biserial correlation "
-        "r (> 0: the proposed method lower). Δ: ", stats.MEDIAN_DIFFERENCE, ". All metrics: "
-        "lower is better.",
+        "finite value of both arms; both blown up = a tie). Multiplicity: ", stats.HOLM,
+        "; the families are Table 3's four metrics × both baselines (the claim "
+        "outperforms_baselines), the other metrics × both baselines, and the metrics of each "
+        "ablation. “outperforms” needs p_holm < α and the proposed method lower. "
+        "Effect: matched-pairs rank-biserial correlation r (> 0: the proposed method lower). Δ: ",
+        stats.MEDIAN_DIFFERENCE, ". All metrics: lower is better.",
     )  # fmt: skip
     out = [Paragraph(text), Paragraph(stat, note=True)]
     common = sorted(set(tu) & set(ev))
@@ -100,6 +112,34 @@ def _gains(g) -> str:
     return num(g)
 
 
+def _state(t: dict) -> str:
+    if (t.get("provenance") or {}).get("provisional"):
+        return "provisional (not converged)"
+    if t.get("converged") is True:
+        return "converged"
+    return f"not converged ({t.get('stop_reason') or 'unknown'})"
+
+
+def _sources(per: dict) -> list:
+    """ "tuned gains from <file>, made by <command>" per controller (issue 21)."""
+    out = []
+    for ctrl in sorted(per, key=lambda c: (_ORDER + (c,)).index(c)):
+        t = per[ctrl]
+        prov = t.get("provenance") or {}
+        how = {"shipped": "shipped", "tuned": "tuned in this run"}.get(t.get("source"), "reused")
+        made = prov.get("command")
+        out.append(Paragraph(rich(label(ctrl), f" ({how}): tuned gains from ",
+                                  code(t.get("file") or "—"), ", made by ",
+                                  code(made) if made else "an unrecorded command",
+                                  f"; formulation {str(prov.get('formulation_sha256'))[:12]}, "
+                                  f"{_state(t)}"
+                                  + (", blows up on tuning seeds "
+                                     + ", ".join(map(str, t["blowups_on_tuning_seeds"]))
+                                     if t.get("blowups_on_tuning_seeds") else "")
+                                  + "."), note=True))  # fmt: skip
+    return out
+
+
 def _tuned(fc: dict, sc: str) -> list:
     per = fc.get("tuned", {}).get(sc, {})
     if not per:
@@ -107,9 +147,12 @@ def _tuned(fc: dict, sc: str) -> list:
     rows = []
     for ctrl in sorted(per, key=lambda c: (_ORDER + (c,)).index(c)):
         t = per[ctrl]
+        st = _state(t)
         rows.append(((label(ctrl),), (_gains(t.get("gains")),),
                      (f"{num(t.get('objective_initial'))} → {num(t.get('objective_final'))}",),
-                     (num(t.get("budget")),), (str(len(t.get("tuning_seeds") or [])),),
+                     (num(t.get("candidates")),), (num(t.get("simulations")),),
+                     (str(len(t.get("tuning_seeds") or [])),),
+                     (status(st, True) if st == "converged" else status(st, False),),
                      (code(t["file"]) if t.get("file") else "—",)))  # fmt: skip
     return [
         Table(
@@ -117,14 +160,17 @@ def _tuned(fc: dict, sc: str) -> list:
                 ("controller",),
                 ("tuned gains",),
                 ("objective initial → final",),
-                ("budget",),
+                ("candidates",),
+                ("simulations",),
                 ("tuning seeds",),
+                ("tuning",),
                 ("tune file",),
             ),
             tuple(rows),
-            frozenset({3, 4}),
+            frozenset({3, 4, 5}),
             ("Tuned parameters (the file each row cites holds them)",),
-        )
+        ),
+        *_sources(per),
     ]
 
 
@@ -173,6 +219,7 @@ def _test_rows(tests: list, fc: dict) -> tuple:
         key=lambda t: _sort_key(fc, {"metric": t.get("metric"), "controller": t.get("against")}),
     )
     return tuple(((t["metric"],), (label(t.get("against", "—")),), (num(t.get("p_value")),),
+                  (num(t.get("p_holm")),), (muted(str(t.get("family", "—")).split(":")[0]),),
                   (num(t.get("effect")),), (num(t.get("median_difference")),),
                   (_verdict(t.get("verdict", "—")),), (str(t.get("n", "—")),))
                  for t in tests)  # fmt: skip
@@ -180,9 +227,25 @@ def _test_rows(tests: list, fc: dict) -> tuple:
 
 def _tests(fc: dict, sc: str) -> Table:
     tests = [t for t in fc.get("tests", []) if t.get("scenario") == sc]
-    return Table((("metric",), ("proposed vs",), ("p (Wilcoxon)",), ("effect r",), ("Δ median",),
-                  ("verdict",), ("n",)), _test_rows(tests, fc), frozenset({2, 3, 4, 6}),
+    return Table((("metric",), ("proposed vs",), ("p (Wilcoxon)",), ("p_holm",), ("family",),
+                  ("effect r",), ("Δ median",), ("verdict (p_holm)",), ("n",)),
+                 _test_rows(tests, fc), frozenset({2, 3, 5, 6, 8}),
                  ("Paired tests, proposed against each tuned baseline",))  # fmt: skip
+
+
+def _stability(fc: dict) -> list:
+    st = fc.get("stability")
+    if not st:
+        return [Paragraph(rich(b("Verdict stability: "), "not measured for these tune files "
+                               "(python benchmarks/fair_stability.py measures it)."),
+                          note=True)]  # fmt: skip
+    changed = st.get("changed") or []
+    what = ("no verdict changes" if not changed else f"{len(changed)} verdicts change: "
+            + "; ".join(f"{c.get('what')}: {c.get('at_b')} → {c.get('at_2b')}"
+                        for c in changed[:8]))  # fmt: skip
+    return [Paragraph(rich(b("Verdict stability"), f" ({st.get('how', 'B vs 2B')}): ", what,
+                           f" ({st.get('compared', '?')} verdicts compared)."),
+                      note=True)]  # fmt: skip
 
 
 def _arm(t: dict) -> tuple:
@@ -205,10 +268,11 @@ def _ablations(fc: dict, sc: str) -> list:
                          (a.get("description", "") if k == 0 else "",), (m,),
                          (num(s.get("median")),), _interval(s.get("interval"), s.get("coverage")),
                          (_rate(s.get("blowup_rate")),), (num(t.get("p_value")),),
-                         (num(t.get("effect")),), _arm(t)))  # fmt: skip
+                         (num(t.get("p_holm")),), (num(t.get("effect")),), _arm(t)))  # fmt: skip
     table = Table((("variant",), ("what changes",), ("metric",), ("median",), ("95 % interval",),
-                   ("blow-up rate",), ("p",), ("effect r",), ("verdict of the full law",)),
-                  tuple(rows), frozenset({3, 4, 5, 6, 7}),
+                   ("blow-up rate",), ("p",), ("p_holm",), ("effect r",),
+                   ("verdict of the full law",)),
+                  tuple(rows), frozenset({3, 4, 5, 6, 7, 8}),
                   ("Ablations inside the same adaptive law, on the same seeds, each tested "
                    "against the full law (the cell names the arm the verdict is about: "
                    "full: outperforms = the part the variant removes or changes measurably "
@@ -256,4 +320,4 @@ def fair(report) -> Section | None:
                   *_claims(report, sc), *_ablations(fc, sc), *_it2(fc, sc), *figs]  # fmt: skip
         subs.append(Subsection((sc,), tuple(blocks)))
     return Section("fair", "Fair comparison: tuned baselines, held-out seeds, ablations",
-                   (*_method(fc), *subs))  # fmt: skip
+                   (*_method(fc), *_stability(fc), *subs))  # fmt: skip

@@ -69,7 +69,8 @@ def repro(report) -> Section:
         (("versions",), (", ".join(f"{k} {v}" for k, v in r.get("versions", {}).items()),)),
         (("machine",), (", ".join(f"{k} {v}" for k, v in r.get("machine", {}).items()),)),
         (("started (UTC)",), (str(r.get("started")),)),
-        (("wall time of the report",), (f"{seconds(r.get('wall_time'))} (computation and "
-                                         "figures, before writing)",)),
+        (("wall time of the report",), (f"{seconds(r.get('wall_time'))} (the whole command: "
+                                         "fair comparison, computation and figures, before "
+                                         "writing)",)),
     ]  # fmt: skip
     return Section("repro", "Reproducibility", (Table((("",), ("",)), tuple(rows)),))
