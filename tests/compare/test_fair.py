@@ -41,7 +41,34 @@ def test_tuning_and_evaluation_seeds_are_disjoint(opts):
 
 def test_the_issue_minimum_seed_counts():
     assert QUICK.evaluation_seeds >= 10 and FULL.evaluation_seeds >= 30
-    assert QUICK.budget <= FULL.budget
+    assert QUICK.tuning_seeds >= 3 and FULL.tuning_seeds >= 8
+    assert QUICK.rule().max_budget <= FULL.rule().max_budget
+    from fodesign.compare.fair import check_protocol
+
+    with pytest.raises(AssertionError, match="tuning seeds"):
+        check_protocol(QUICK, FairOptions(tuning_seeds=3, evaluation_seeds=30))
+    with pytest.raises(AssertionError, match="evaluation seeds"):
+        check_protocol(FairOptions(tuning_seeds=3, evaluation_seeds=5), FULL)
+
+
+def test_every_test_carries_its_family_and_holm_p():
+    from fodesign.compare.fair import _families, family_of
+
+    tests = [{"scenario": "s", "controller": "symbolic", "against": a, "metric": m,
+              "p_value": p, "effect": 0.5, "verdict": "outperforms"}
+             for (a, m), p in zip([("pid", "itae"), ("pid", "settling_time"),
+                                   ("type1", "settling_time")], (0.01, 0.02, 0.03),
+                                  strict=True)]  # fmt: skip
+    tests.append({"scenario": "s", "controller": "full", "against": "no_sign", "metric": "itae",
+                  "p_value": 0.04, "effect": 0.5, "verdict": "outperforms"})  # fmt: skip
+    for t in tests:
+        t["family"] = family_of(t)
+    want = ["secondary:s", "outperforms_baselines:s", "outperforms_baselines:s",
+            "ablation:s:no_sign"]  # fmt: skip
+    assert [t["family"] for t in tests] == want
+    _families(tests, 0.05)
+    # families adjust separately: {0.01} alone, {0.02, 0.03} -> 0.04, 0.04, {0.04} alone
+    assert [t["p_holm"] for t in tests] == pytest.approx([0.01, 0.04, 0.04, 0.04])
 
 
 def _t(against, metric, verdict, p=0.01, effect=0.5, rel=-0.2):
@@ -67,8 +94,12 @@ def test_it2_verdict_needs_a_significant_win_over_the_type1_basis():
 
 
 def test_a_tune_file_tuned_on_an_evaluation_seed_is_refused(client, tmp_path):
+    from fodesign.tune import formulation_sha256
+
     bad = {"gains": {}, "tuning_seeds": [EVALUATION_OFFSET], "objective_initial": 1.0,
-           "objective_final": 1.0, "budget": 1, "objective": ""}  # fmt: skip
+           "objective_final": 1.0, "budget": 1, "objective": "",
+           "provenance": {"formulation_sha256": formulation_sha256("repaired",
+                                                                   "symbolic")}}  # fmt: skip
     f = tmp_path / "pid.json"
     f.write_text(json.dumps(bad))
     with pytest.raises(AssertionError, match="evaluation seed"):
@@ -90,11 +121,14 @@ def test_a_tiny_comparison_fills_every_key_of_the_contract(client, tmp_path):
     assert {(t["against"], t["metric"]) for t in fc["tests"]} == {
         (c, m) for c in COMPARED[1:] for m in METRICS}  # fmt: skip
     for t in fc["tests"]:
-        assert {"metric", "p_value", "effect", "verdict"} <= set(t)
+        assert {"metric", "p_value", "p_holm", "family", "effect", "verdict"} <= set(t)
     assert [a["variant"] for a in fc["ablations"]] == list(VARIANTS)
     for ctrl in COMPARED:
         tuned = fc["tuned"]["repaired"][ctrl]
         assert tuned["file"] == f"tuned/repaired-{ctrl}.json" and tuned["budget"] == 1
+        assert tuned["source"] == "tuned" and tuned["simulations"] == tuned["candidates"] == 1
+        assert tuned["converged"] is False and tuned["stop_reason"] == "max_budget"
+        assert len(tuned["provenance"]["formulation_sha256"]) == 64
         assert json.loads((tmp_path / tuned["file"]).read_text())["gains"] == tuned["gains"]
         assert len(fc["samples"]["repaired"][ctrl]["itae"]) == 3
 
