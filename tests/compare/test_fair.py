@@ -142,7 +142,11 @@ def test_report_fair_scenarios_are_data():
 
 @pytest.mark.parametrize(
     "argv, field",
-    [(["--tuned", "/nonexistent-fodesign"], "--tuned"), (["--workers", "0"], "--workers")],
+    [
+        (["--tuned", "/nonexistent-fodesign"], "--tuned"),
+        (["--workers", "0"], "--workers"),
+        (["--retune", "--tuned", "/tmp"], "--retune"),
+    ],
 )
 def test_report_rejects_bad_fair_options_before_any_work(argv, field, tmp_path, capsys):
     from fodesign.cli import main

@@ -4,6 +4,7 @@ on synthetic ``fair_comparison`` dicts built with the real statistics of fodesig
 from __future__ import annotations
 
 import json
+import time
 from importlib import resources
 from types import SimpleNamespace
 
@@ -293,7 +294,9 @@ def test_a_controller_whose_tuning_did_not_converge_makes_its_claims_not_checkab
     """Parsed from the written report: metrics.json's claims and report.md's rows."""
     fair = _fair(pid_wins_overshoot=False)
     fair["tuned"]["repaired"]["pid"].update(converged=False, stop_reason="max_budget")
-    rep = build.build_report("repaired", quick=True, progress=False, fair_comparison=fair)
+    # the command started 1000 s ago (a fair comparison ran first): the whole command is timed
+    rep = build.build_report("repaired", quick=True, progress=False, fair_comparison=fair,
+                             command_started=time.perf_counter() - 1000.0)  # fmt: skip
     build.write_report(rep, tmp_path / "r")
     m = json.loads((tmp_path / "r" / "metrics.json").read_text(encoding="utf-8"))
     claims = {c["id"]: c for c in m["claims"]}
@@ -309,6 +312,7 @@ def test_a_controller_whose_tuning_did_not_converge_makes_its_claims_not_checkab
     assert "not converged (max_budget)" in md
     assert "tuned gains from `tuned/repaired_pid.json`, made by `zq-made-by-pid`" in md
     assert "figures/repaired_tuning_curves.png" in md
+    assert m["reproducibility"]["wall_time"] >= 1000.0
 
 
 def test_outperforms_reads_the_holm_adjusted_p_values(repaired):
