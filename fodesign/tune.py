@@ -1,6 +1,7 @@
 """Tuning a controller's free parameters on *tuning seeds*, through the campaign engine.
 
-The fair comparison (issue 13) gives every controller the same optimiser, objective and budget:
+The fair comparison (issues 13, 21) gives every controller the same optimiser, objective,
+stopping rule and limits:
 
 - **Draws.** :func:`draws_campaign` builds one campaign on a scenario: random follower starts
   (uniform on the box of the scenario's starts, widened by 1), leader starts (normal, standard

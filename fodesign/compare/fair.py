@@ -3,8 +3,10 @@
 Per scenario, on the draws of :func:`fodesign.tune.draws_campaign` (random starts and fault
 draws, horizon :data:`fodesign.tune.HORIZON`):
 
-1. **Tune** the proposed controller, PID and type-1 with the same optimiser, objective and
-   budget on the *tuning seeds* (:func:`fodesign.tune.tune`); each result is a tune file.
+1. **Tune** the proposed controller, PID and type-1 with the same optimiser, objective,
+   stopping rule and limits on the *tuning seeds* (:func:`fodesign.tune.tune`; issue 21: 8
+   seeds, 3 with ``--quick``); each result is a tune file. ``fodesign report`` evaluates the
+   shipped ones (:func:`shipped_files`, their formulation hash checked) unless ``--retune``.
 2. **Evaluate** each tuned controller on the *evaluation seeds* (draws from
    :data:`fodesign.tune.EVALUATION_OFFSET`, disjoint from the tuning seeds: asserted).
 3. **Ablate** the tuned proposed law on the same seeds (:data:`VARIANTS`): type-1 basis instead
@@ -14,8 +16,9 @@ draws, horizon :data:`fodesign.tune.HORIZON`):
    N = M = 0).
 4. **Judge** with :mod:`fodesign.compare.stats`: per metric a summary per controller and a
    paired Wilcoxon test of the proposed controller against each tuned baseline (and of each
-   ablation against the full law), a blow-up ranked worst. "outperforms" only where p < 0.05 in
-   the claimed direction.
+   ablation against the full law), a blow-up ranked worst; p-values Holm--Bonferroni adjusted
+   within each family of tests behind one claim (:func:`family_of`). "outperforms" only where
+   the adjusted p < 0.05 in the claimed direction.
 
 :func:`fair_comparison` returns the JSON-ready ``fair_comparison`` dict of metrics.json
 (``notes`` of the lead: /work/notes_lead/fair_contract.md describes its shape; the report's
