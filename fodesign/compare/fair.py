@@ -436,6 +436,7 @@ class _Progress:
 
     def __init__(self, planned: int, say: Callable[[str], object], every: float = 10.0) -> None:
         self.planned, self.done, self.say, self.every = max(int(planned), 1), 0, say, every
+        self.base = 0
         self.t0 = time.perf_counter()
         self.last = -math.inf
 
@@ -454,6 +455,16 @@ class _Progress:
 
     def add(self, n: int) -> None:
         self.done += int(n)
+
+    def cases(self, head: str) -> Callable[[int, int, dict], None]:
+        """A campaign progress callback (``done, total, counts``) feeding this bar."""
+        self.base = self.done
+
+        def report(done: int, total: int, counts: dict) -> None:
+            self.done = self.base + int(done)
+            self.line(f"{head}: {done}/{total} cases")
+
+        return report
 
 
 def _tuned_record(res: dict, source: str) -> dict:
@@ -520,8 +531,14 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
                               data=data)  # fmt: skip
         bar.line(f"fair comparison: evaluating {ctrl} on {len(evaluation)} held-out seeds of "
                  f"{name}", force=True)  # fmt: skip
-        df = run_variants(camp, [res["gains"]], cases=evaluation, client=client)
-        bar.add(len(evaluation))
+        df = run_variants(
+            camp,
+            [res["gains"]],
+            cases=evaluation,
+            client=client,
+            progress=bar.cases(f"fair comparison: evaluating {ctrl} on {name}"),
+        )
+        bar.done = bar.base + len(evaluation)
         rows[ctrl] = df.to_dict("records")
     gains = tuned["symbolic"]["gains"]
     camp = draws_campaign(scenario, controller="symbolic", t_end=opts.horizon, step=opts.step,
@@ -531,8 +548,14 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
     variants = _variants(gains, frozen)
     bar.line(f"fair comparison: {len(variants)} ablations on {len(evaluation)} held-out seeds "
              f"of {name}", force=True)  # fmt: skip
-    df = run_variants(camp, list(variants.values()), cases=evaluation, client=client)
-    bar.add(len(variants) * len(evaluation))
+    df = run_variants(
+        camp,
+        list(variants.values()),
+        cases=evaluation,
+        client=client,
+        progress=bar.cases(f"fair comparison: ablations on {name}"),
+    )
+    bar.done = bar.base + len(variants) * len(evaluation)
     abl = {"full": rows["symbolic"]}
     for k, name in enumerate(variants):
         abl[name] = df[df["variant"] == k].to_dict("records")
