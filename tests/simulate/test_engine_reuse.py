@@ -86,3 +86,35 @@ def test_two_processes_compiling_one_key_both_succeed(tmp_path):
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                          text=True, timeout=600, check=True)  # fmt: skip
     assert out.stdout.split()[2] == "0"
+
+
+def _generated_code_lines(q: int) -> int:
+    """Lines of CasADi's C for the compiled loop of a q-follower network that are code (the
+    constant tables -- sparsity patterns, index lists -- grow with the network as data)."""
+    import re
+    import tempfile
+    from pathlib import Path
+
+    from fodesign.fde import compiled_build
+    from fodesign.scenario.synthetic import scaled_scenario
+    from fodesign.simulation.loops import symbolic_loop
+    from fodesign.symbolic.network import build_network
+
+    sc = scaled_scenario(q, seed=1, base="repaired")
+    model = build_network(sc, expand=q <= 200)
+    loop = symbolic_loop(sc, model, "pece")
+    fns = compiled_build.rhs_functions(loop.f, loop.g, model.layout.size, delayed=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        src, _ = compiled_build._generate(fns, Path(tmp), "k" * 20)
+        lines = src.read_text().splitlines()
+    # constant tables, and the comments listing a constant's entries "(i, j) -> v"
+    data = re.compile(r"^[\s\d,.eE+-]*$|^static const casadi_(int|real) |^\(\d+, \d+\) ->")
+    return sum(1 for ln in lines if ln.strip() and not data.match(ln.strip()))
+
+
+def test_compiled_network_code_does_not_grow_with_the_followers():
+    """Per-agent Functions are generated once and looped over agents (issue 20): 20x the
+    followers, the same code (a per-follower code path would be ~20x longer); 20 followers, so
+    that every plant model is mapped over several followers in both."""
+    small, large = _generated_code_lines(20), _generated_code_lines(400)
+    assert large <= 1.2 * small, (small, large)
