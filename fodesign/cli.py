@@ -60,6 +60,14 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
         seed = integer(args.seed, "--seed", lo=0)
         sys.stdout.write(scaled_scenario(q, seed=seed, base=args.base).source)
         return EXIT_OK
+    if args.name not in list_scenarios():  # only a scenario file: never any file named
+        from fodesign.errors import echo
+
+        if Path(args.name).suffix.lower() not in (".yaml", ".yml"):
+            raise ScenarioError("scenario", f"expected a built-in name {list_scenarios()} or a "
+                                            f".yaml/.yml scenario file, got "
+                                            f"{echo(args.name)}")  # fmt: skip
+        load_scenario(args.name)  # a valid scenario, or exit 2 naming its field
     text, _ = scenario_text(args.name)
     sys.stdout.write(text)
     return EXIT_OK
@@ -138,7 +146,7 @@ def _compiled_controllers(scenario) -> object:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from fodesign.atomic import check_output_dir
+    from fodesign.atomic import check_output_dir, staged_directory
     from fodesign.metrics import hull_distance
     from fodesign.options import integer, positive_options
     from fodesign.report.figures import write_simulation_figures
@@ -163,16 +171,24 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     every = args.save_every or max(
         1, math.ceil(steps / 10_000), math.ceil(steps * 8 * layout_of(scenario).size / 2**28)
     )
-    out = check_output_dir(Path(args.out) if args.out else Path("out") / scenario.name, "--out")
+    # every name the run writes, checked before it runs (a folder named trajectory.npz, a link)
+    names = ["trajectory.npz"]
+    if not args.no_plots:
+        stems = [f"states_s{k + 1}" for k in range(scenario.n_state)]
+        stems += ["controls", "observer_error", "adaptive_gains"]
+        names += [f"{stem}.{ext}" for stem in stems for ext in ("png", "svg")]
+    out = check_output_dir(Path(args.out) if args.out else Path("out") / scenario.name, "--out",
+                           files=names)  # fmt: skip
     limit = None if args.max_memory is None else args.max_memory * 2**30
     controller = _compiled_controllers(scenario) if args.controller == "c" else args.controller
     traj = simulate(scenario, controller=controller, faults=not args.no_faults,
                     t_end=t_end, step=step, method=args.method, save_every=every,
                     history=args.history, soe_tol=args.soe_tol, engine=args.engine,
                     memory_limit=limit, progress=text_progress(t_end=t_end))  # fmt: skip
-    traj.save(out / "trajectory.npz")
-    if not args.no_plots:
-        write_simulation_figures(traj, out)
+    with staged_directory(out) as stage:  # moved into --out only once every file is made
+        traj.save(stage / "trajectory.npz")
+        if not args.no_plots:
+            write_simulation_figures(traj, stage)
 
     lay = traj.layout
     final = hull_distance(traj.followers[-1], traj.leaders[-1])
@@ -203,6 +219,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: What ``fodesign codegen`` writes into --out (headers, sources, Makefile, README, manifest).
+CODEGEN_FILES = ("*.h", "*.c", "Makefile", "README.md", "*.json")
+
+
 def _cmd_codegen(args: argparse.Namespace) -> int:
     from codegen.embedded import DEFAULT_HORIZON, DEFAULT_TOL, write_embedded
     from fodesign.atomic import check_output_dir
@@ -211,9 +231,10 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     # every option, then the output path, before anything is generated (issue 10)
     _require_positive(("--dt", args.dt), ("--horizon", args.horizon), ("--tol", args.tol))
     if args.out:
-        check_output_dir(args.out, "--out")
+        check_output_dir(args.out, "--out", files=CODEGEN_FILES)
     scenario = load_scenario(args.scenario)
-    out = check_output_dir(args.out or Path("out") / scenario.name / "embedded", "--out")
+    out = check_output_dir(args.out or Path("out") / scenario.name / "embedded", "--out",
+                           files=CODEGEN_FILES)  # fmt: skip
     horizon = DEFAULT_HORIZON if args.horizon is None else args.horizon
     tol = DEFAULT_TOL if args.tol is None else args.tol
     try:  # validates and sizes everything first, then writes through a staging directory
@@ -246,7 +267,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     # validate the campaign and the folder before any cluster starts
     campaign = load_campaign(args.campaign)
     df = run(campaign, out=args.out, scheduler=args.scheduler, workers=args.workers,
-             max_cases=args.max_cases, progress=not args.quiet)  # fmt: skip
+             max_cases=args.max_cases, progress=not args.quiet,
+             worker_timeout=args.worker_timeout)  # fmt: skip
     counts = df["status"].value_counts().to_dict() if len(df) else {}
     print(f"sweep {campaign.name}: {len(df)} cases (" + ", ".join(
         f"{counts.get(s, 0)} {s}" for s in ("ok", "blowup", "error"))
@@ -285,8 +307,12 @@ def _add_scenario(sub) -> None:
         dest="action", required=True, parser_class=_Parser, help="list, or show NAME"
     )
     sa.add_parser("list", help="built-in scenarios and follower dynamics types")
-    sa.add_parser("show", help="print a built-in scenario as YAML").add_argument(
-        "name", help="built-in scenario name (see: fodesign scenario list)"
+    sa.add_parser(
+        "show", help="print a built-in scenario (or a scenario file) as YAML"
+    ).add_argument(
+        "name",
+        help="built-in scenario name (see: fodesign scenario list) or a valid "
+        ".yaml/.yml scenario file",
     )
     sc = sa.add_parser("scale", help="print a synthetic scenario with Q followers as YAML",
                        description="Cycle the follower models of BASE over Q followers with a "
@@ -482,11 +508,14 @@ def _add_sweep(sub) -> None:
     w.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler, e.g. tcp://host:8786 (default: a "
                         "LocalCluster)")  # fmt: skip
+    w.add_argument("--worker-timeout", type=float, default=60.0, metavar="SECONDS",
+                   help="with --scheduler: wait this long for its first worker, then exit 2 "
+                        "(default 60)")  # fmt: skip
     w.add_argument(
         "--workers",
         type=int,
         metavar="N",
-        help="LocalCluster worker processes, one thread each (default: cores)",
+        help="LocalCluster processes, one thread each (default: cores; at most 4 x cores)",
     )
     w.add_argument("--max-cases", type=int, metavar="N", help="only the first N cases")
     w.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")

@@ -12,6 +12,10 @@ import sys
 
 from fodesign.errors import EXIT_CONDITIONS_FAIL, EXIT_OK
 
+#: What ``fodesign report`` writes into --out (:func:`fodesign.report.build.write_report`).
+REPORT_FILES = ("report.md", "report.html", "metrics.json", "figures/*.png", "figures/*.svg",
+                "tuned/*.json")  # fmt: skip
+
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Run ``fodesign report``: validate every option, then the fair comparison, the report."""
@@ -24,7 +28,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     # validate every option before anything runs or is written
     positive_options(("--t-end", args.t_end), ("--scaling-horizon", args.scaling_horizon))
-    out = check_output_dir(args.out, "--out")
+    out = check_output_dir(args.out, "--out", files=REPORT_FILES, dirs=("figures", "tuned"))
     resolve_scenarios(args.scenario)  # unknown name / invalid file: exit 2 before any work
     sweep_plan(args.scenario, quick=args.quick, scaling_horizon=args.scaling_horizon)
     t0 = time.perf_counter()
@@ -67,9 +71,9 @@ def _fair_comparison(args: argparse.Namespace) -> dict | None:
     if args.no_fair_comparison:
         return None
     if args.workers is not None:
-        from fodesign.options import integer
+        from fodesign.sweep.runner import check_workers
 
-        integer(args.workers, "--workers", lo=1)
+        check_workers(args.workers, args.scheduler)
     from fodesign.compare.fair import FULL, QUICK, fair_comparison, fair_scenarios, tuned_from
 
     names = fair_scenarios(args.scenario)

@@ -58,7 +58,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
         raise ScenarioError("--budget", f"expected at least one candidate ({args.tuning_seeds} "
                                         f"simulations), got {args.budget}")  # fmt: skip
     if args.workers is not None:
-        integer(args.workers, "--workers", lo=1)
+        from fodesign.sweep.runner import check_workers
+
+        check_workers(args.workers, args.scheduler)
     horizon = positive(HORIZON if args.horizon is None else args.horizon, "--horizon")
     step = positive(STEP if args.step is None else args.step, "--step")
     draws_campaign(args.scenario, controller=ctrl, t_end=horizon, step=step)  # exit 2 early

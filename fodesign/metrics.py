@@ -7,6 +7,7 @@ distance to the convex hull of the leaders' states (eqs. (11)-(12)).
 
 from __future__ import annotations
 
+import math
 from itertools import combinations
 
 import numpy as np
@@ -78,7 +79,8 @@ def rmse(
     ``sqrt(int mean_j err_j(t)^2 dt / (until - after))`` over the samples in the window, so the
     value does not depend on how densely the record is sampled (a uniform-sample mean would
     weight the t = 0 spike by the sampling stride). ``err`` may have shape (T,) or (T, k);
-    components are averaged together. A window holding one sample returns that sample's RMS.
+    components are averaged together. A window of one sample (or of zero length) has no time
+    average: the RMSE is undefined there, ``nan`` (issue 25), never that sample's value.
     """
     t = np.asarray(t, dtype=float)
     e = np.asarray(err, dtype=float).reshape(len(t), -1)
@@ -88,7 +90,7 @@ def rmse(
         raise ValueError(f"after: expected a time <= {t[-1]:g}, got {after:g}")
     tt, sq = t[mask], np.mean(e[mask] ** 2, axis=1)
     if tt.size == 1 or tt[-1] <= tt[0]:
-        return float(np.sqrt(sq[0]))
+        return math.nan
     return float(np.sqrt(np.trapezoid(sq, tt) / (tt[-1] - tt[0])))
 
 
@@ -132,8 +134,8 @@ class RmseStream:
             end = "no samples" if self.t_end is None else f"{self.t_end:g}"
             raise ValueError(f"after: expected a time <= {end}, got {self.after:g}")
         span = self.last[0] - self.first[0]
-        if span <= 0:
-            return float(np.sqrt(self.first[1]))
+        if span <= 0:  # one sample: undefined, as in rmse
+            return math.nan
         return float(np.sqrt(self.area / span))
 
 
@@ -276,7 +278,7 @@ def peak_excursion(t: np.ndarray, err: np.ndarray, window: tuple[float, float]) 
     """Largest value of ``err`` (the worst follower's hull distance) over ``window``."""
     t = np.asarray(t)
     mask = (t >= window[0]) & (t <= window[1])
-    return float(np.max(np.abs(np.asarray(err)[mask]))) if mask.any() else 0.0
+    return float(np.max(np.abs(np.asarray(err)[mask]))) if mask.any() else math.nan
 
 
 def decay_fit(t: np.ndarray, err: np.ndarray, window: tuple[float, float]) -> dict:
@@ -333,8 +335,8 @@ def chatter_index(t: np.ndarray, u: np.ndarray, *, after: float = 0.0) -> float:
     """
     t = np.asarray(t)
     x = np.asarray(u, dtype=float).reshape(len(t), -1)[t >= after]
-    if len(x) < 3:
-        return 0.0
+    if len(x) < 3:  # no second difference: undefined, not 0 (smooth)
+        return math.nan
     d1 = np.abs(np.diff(x, axis=0)).max()
     return float(np.abs(np.diff(x, n=2, axis=0)).max() / d1) if d1 > 0 else 0.0
 
@@ -397,6 +399,11 @@ def leader_speed(t: np.ndarray, leaders: np.ndarray, window: tuple[float, float]
     return out
 
 
+def _defined(x: float) -> float | None:
+    """A metric's value, or None where it is undefined (``nan``: an empty or one-point window)."""
+    return None if isinstance(x, float) and math.isnan(x) else x
+
+
 def containment_metrics(
     t: np.ndarray,
     followers: np.ndarray,
@@ -426,12 +433,16 @@ def containment_metrics(
     wins = named_windows(float(t[-1]), schedule, transient=transient)
     onset = schedule[0] if (faults and schedule is not None and schedule[0] < t[-1]) else None
     u = np.zeros((len(t), 0)) if controls is None else np.asarray(controls, dtype=float)
+    # after the transient: undefined (None) when the record ends at or before it (issue 25)
+    late = float(t[-1]) > transient
+    after = min(transient, float(t[-1]))
     return {
-        "rmse": rmse(t, d),
+        "rmse": _defined(rmse(t, d)),
         "rmse_windows": {
-            k: None if w is None else rmse(t, d, after=w[0], until=w[1]) for k, w in wins.items()
+            k: None if w is None else _defined(rmse(t, d, after=w[0], until=w[1]))
+            for k, w in wins.items()
         },  # fmt: skip
-        "rmse_after_transient": rmse(t, d, after=min(transient, float(t[-1]))),
+        "rmse_after_transient": _defined(rmse(t, d, after=after)) if late else None,
         "itae": itae(t, worst),
         "windows": {k: None if w is None else list(w) for k, w in wins.items()},
         "transient": transient,
@@ -441,17 +452,21 @@ def containment_metrics(
         "overshoot_percent": error_overshoot(t, worst, band),
         "fault_window": None if onset is None else [float(schedule[0]), float(schedule[1])],
         "recovery_time": 0.0 if onset is None else recovery_time(t, worst, band, onset=onset),
-        "peak_excursion": 0.0 if onset is None else peak_excursion(t, worst, wins["fault"]),
+        "peak_excursion": 0.0
+        if onset is None
+        else _defined(peak_excursion(t, worst, wins["fault"])),
         "recovery_band_sensitivity": None
         if onset is None
         else _settling_sensitivity(t, worst, BANDS, start=onset),
         "max_abs_u": float(np.nanmax(np.abs(u))) if u.size else 0.0,
-        "max_abs_u_after_transient": float(np.nanmax(np.abs(u[t >= min(transient, t[-1])])))
-        if u.size
-        else 0.0,
+        "max_abs_u_after_transient": (float(np.nanmax(np.abs(u[t >= after]))) if u.size else 0.0)
+        if late
+        else None,
         "chatter_index": {
-            "whole": chatter_index(t, u) if u.size else 0.0,
-            "after_transient": chatter_index(t, u, after=min(transient, t[-1])) if u.size else 0.0,
+            "whole": _defined(chatter_index(t, u)) if u.size else 0.0,
+            "after_transient": (_defined(chatter_index(t, u, after=after)) if u.size else 0.0)
+            if late
+            else None,
         },
         "leader_motion": leader_motion(
             t, leaders, (min(transient, float(t[-1]) / 2), float(t[-1]))

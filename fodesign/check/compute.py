@@ -245,11 +245,10 @@ def read_edges_csv(path: str | Path) -> list[tuple[str, str, float]]:
     A UTF-8 byte-order mark (spreadsheet export) is accepted; node names follow the scenario
     files' rule (:func:`fodesign.options.name`).
     """
+    from fodesign.atomic import read_input  # bounded: a 2 GB file is refused before reading
+
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(str(p), f"cannot read the edge list: {exc}") from None
+    text = read_input(p, str(p), what="edge list", encoding="utf-8-sig")
     rows = list(csv.reader(text.splitlines()))
     if not rows or [c.strip() for c in rows[0]] != ["source", "target", "weight"]:
         got = echo(",".join(rows[0])) if rows else "an empty file"

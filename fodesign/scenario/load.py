@@ -549,10 +549,9 @@ def scenario_text(name_or_path: str | Path) -> tuple[str, str]:
             "scenario",
             f"expected a built-in name {list_scenarios()} or a readable file, got {echo(str(p))}",
         )
-    try:
-        return p.read_text(encoding="utf-8"), str(p)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError("scenario", f"cannot read {echo(str(p))}: {echo(str(exc))}") from None
+    from fodesign.atomic import read_input  # bounded: a 2 GB file is refused before reading
+
+    return read_input(p, "scenario", what="scenario file"), str(p)
 
 
 def load_scenario(name_or_path: str | Path = "paper") -> Scenario:

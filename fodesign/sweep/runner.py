@@ -22,10 +22,10 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from fodesign.atomic import check_output_dir, write_json, write_text
+from fodesign.atomic import check_output_dir, is_user_input, write_json, write_text
 from fodesign.errors import OutputPathError, ScenarioError, echo
 from fodesign.metrics import BAND, TRANSIENT
-from fodesign.options import integer
+from fodesign.options import integer, positive
 from fodesign.sweep.draw import base_data, case_at, table_columns
 from fodesign.sweep.spec import Campaign, expand_path, load_campaign
 from fodesign.sweep.store import CaseStore, frame
@@ -90,17 +90,126 @@ class _Progress:
         sys.stderr.flush()
 
 
-def _client(scheduler: str | None, workers: int | None):
+#: Seconds to open a TCP connection to ``--scheduler`` and to receive its Dask handshake.
+CONNECT_TIMEOUT = 5.0
+#: Seconds to wait for the first worker of ``--scheduler`` (``--worker-timeout``).
+WORKER_TIMEOUT = 60.0
+#: LocalCluster workers per core at most: each is a process with its own sockets and memory.
+WORKERS_PER_CORE = 4
+
+
+def cores() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def check_workers(workers: object, scheduler: str | None = None) -> int | None:
+    """``--workers``: an integer >= 1 and, for a LocalCluster, at most 4 x cores (None: cores)."""
+    if workers is None:
+        return None
+    if scheduler is not None:
+        return integer(workers, "--workers", lo=1)
+    cap = WORKERS_PER_CORE * cores()
+    n = integer(workers, "--workers", lo=1)
+    if n > cap:
+        msg = f"expected at most {cap} LocalCluster workers ({WORKERS_PER_CORE} x {cores()} cores)"
+        raise ScenarioError("--workers", f"{msg}, got {n}")
+    return n
+
+
+def _dask_handshake(host: str, port: int, address: str) -> None:
+    """Refuse, within :data:`CONNECT_TIMEOUT`, an address that is not a Dask scheduler.
+
+    A scheduler sends its handshake (msgpack with ``pickle-protocol``) as soon as a connection
+    opens; distributed's own client waits forever on a service that never answers (an HTTP
+    server), its ``timeout`` covering only the TCP connection.
+    """
+    import socket
+
+    def refuse(got: str) -> ScenarioError:
+        msg = f"expected a Dask scheduler address such as tcp://host:8786, got {echo(address)}"
+        return ScenarioError("--scheduler", f"{msg} ({got})")
+
+    deadline = time.monotonic() + CONNECT_TIMEOUT
+    try:
+        sock = socket.create_connection((host, port), timeout=CONNECT_TIMEOUT)
+    except TimeoutError:
+        raise refuse(f"no connection within {CONNECT_TIMEOUT:g} s") from None
+    except OSError as exc:
+        raise refuse(exc.strerror or type(exc).__name__) from None
+    seen = b""
+    with sock:
+        while b"pickle-protocol" not in seen and len(seen) < 4096:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise refuse(f"a service that sent no Dask handshake within "
+                             f"{CONNECT_TIMEOUT:g} s")  # fmt: skip
+            sock.settimeout(left)
+            try:
+                chunk = sock.recv(1024)
+            except TimeoutError:
+                continue
+            except OSError as exc:
+                raise refuse(exc.strerror or type(exc).__name__) from None
+            if not chunk:
+                raise refuse("a service that closed the connection without a Dask handshake")
+            seen += chunk
+    if b"pickle-protocol" not in seen:
+        raise refuse("a service that answered something other than a Dask handshake")
+
+
+def _connect(scheduler: str, worker_timeout: float):
+    """A Client on ``scheduler`` with at least one worker, or exit 2 naming ``--scheduler``."""
+    from distributed import Client
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise ScenarioError("--scheduler", f"expected an address such as tcp://host:8786, got "
+                                           f"{echo(scheduler)}")  # fmt: skip
+    try:
+        scheme, loc = parse_address(scheduler.strip())
+        if scheme == "tcp":
+            host, port = parse_host_port(loc, default_port=8786)
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError("--scheduler", f"expected an address such as tcp://host:8786, got "
+                                           f"{echo(scheduler)} ({exc})") from None  # fmt: skip
+    if scheme not in ("tcp", "inproc"):
+        why = {"tls": "tls:// needs the certificates of a Dask security configuration, which "
+                      "fodesign does not take", "ucx": "ucx:// needs UCX, which fodesign does "
+                      "not set up"}.get(scheme, f"{scheme}:// is not supported")  # fmt: skip
+        raise ScenarioError("--scheduler", f"expected a tcp:// address, got {echo(scheduler)} "
+                                           f"({why})")  # fmt: skip
+    if scheme == "tcp":
+        _dask_handshake(host, port, scheduler)
+    try:
+        client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT:g}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        msg = f"expected a reachable Dask scheduler address, got {echo(scheduler)} ({exc})"
+        raise ScenarioError("--scheduler", msg) from None
+    try:
+        client.wait_for_workers(1, timeout=worker_timeout)
+    except (TimeoutError, OSError):
+        _close(client)
+        msg = f"expected a scheduler with at least one worker, got none at {echo(scheduler)}"
+        raise ScenarioError("--scheduler", f"{msg} within {worker_timeout:g} s "
+                                           "(--worker-timeout)") from None  # fmt: skip
+    except BaseException:
+        _close(client)
+        raise
+    return client
+
+
+def _client(scheduler: str | None, workers: int | None, *,
+            worker_timeout: float = WORKER_TIMEOUT):  # fmt: skip
     """``(client, owned)``: a Client on ``scheduler``, or on a new LocalCluster we own."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        try:
-            return Client(scheduler, timeout="10s"), True
-        except (OSError, TimeoutError, ValueError) as exc:
-            msg = f"expected a reachable Dask scheduler address, got {echo(scheduler)} ({exc})"
-            raise ScenarioError("--scheduler", msg) from None
-    n = workers or os.cpu_count() or 1
+        return _connect(scheduler, worker_timeout), True
+    n = check_workers(workers) or cores()
     with _sigint_ignored():
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=":0", silence_logs=40)  # fmt: skip
@@ -122,14 +231,37 @@ def _sigint_ignored():
         signal.signal(signal.SIGINT, old)
 
 
+#: What a sweep writes into --out: checked before any case runs (a folder named
+#: results.parquet, a file named results, a link planted in the folder: exit 2, nothing written).
+OUTPUT_FILES = ("results.parquet", "campaign.yaml", "run.json", "summary.html", "summary.md",
+                "results/case-*.json", "figures/*.png", "cases/*.yaml")  # fmt: skip
+OUTPUT_DIRS = ("results", "figures", "cases")
+
+
+def _meta_text(campaign: Campaign) -> str:
+    """``DIR/campaign.yaml``: the resolved campaign, runnable again (:func:`load_campaign`)."""
+    doc = {"fingerprint": campaign.fingerprint, **campaign.resolved()}
+    header = f"# resolved campaign {campaign.name!r}: every default filled in\n"
+    return header + yaml.safe_dump(doc, sort_keys=False)
+
+
 def _check_dir(out: Path, campaign: Campaign) -> None:
-    """A folder that holds another campaign's results is refused, not mixed."""
-    check_output_dir(out, "--out")
+    """Every output name first; a folder of another campaign is refused, not mixed; the
+    campaign file given is never overwritten (only a sweep's own ``campaign.yaml`` may be
+    rerun on its folder, which leaves it as it is)."""
     prev = out / "campaign.yaml"
+    if is_user_input(prev) and prev.read_bytes() != _meta_text(campaign).encode("utf-8"):
+        raise OutputPathError("--out", f"expected a folder other than the campaign file's, got "
+                                       f"{echo(str(out))}: the sweep writes its resolved "
+                                       "campaign.yaml there, over the campaign given (use "
+                                       "another --out)")  # fmt: skip
+    own = is_user_input(prev)  # then it is this campaign's own resolved file: left as it is
+    files = [f for f in OUTPUT_FILES if not (own and f == "campaign.yaml")]
+    check_output_dir(out, "--out", files=files, dirs=OUTPUT_DIRS)
     if prev.is_file():
         try:
             old = yaml.safe_load(prev.read_text(encoding="utf-8")) or {}
-        except (OSError, yaml.YAMLError):
+        except (OSError, UnicodeDecodeError, yaml.YAMLError):
             old = {}
         if isinstance(old, dict) and old.get("fingerprint") not in (None, campaign.fingerprint):
             raise OutputPathError("--out", f"expected a new folder or one of the same campaign, "
@@ -138,9 +270,14 @@ def _check_dir(out: Path, campaign: Campaign) -> None:
 
 
 def _write_meta(out: Path, campaign: Campaign, info: dict) -> None:
-    doc = {"fingerprint": campaign.fingerprint, **campaign.resolved()}
-    header = f"# resolved campaign {campaign.name!r}: every default filled in\n"
-    write_text(out / "campaign.yaml", header + yaml.safe_dump(doc, sort_keys=False))
+    text = _meta_text(campaign)
+    prev = out / "campaign.yaml"
+    try:
+        same = prev.is_file() and not prev.is_symlink() and prev.read_bytes() == text.encode()
+    except OSError:
+        same = False
+    if not same:  # a rerun of its own campaign.yaml leaves the file as it is
+        write_text(prev, text)
     write_json(out / "run.json", info)
 
 
@@ -154,6 +291,7 @@ def run(
     max_cases: int | None = None,
     progress: Callable[[int, int, dict], object] | bool | None = None,
     summary: bool = True,
+    worker_timeout: float = WORKER_TIMEOUT,
 ) -> pd.DataFrame:
     """Run a campaign and return its results table (one row per case, sorted by case).
 
@@ -173,6 +311,8 @@ def run(
         resumes it).
     progress : bool or callable
         True: a progress bar on stderr; a callable gets ``(done, total, counts)``.
+    worker_timeout : float
+        Seconds to wait for the first worker of ``scheduler`` (then exit 2 naming it).
 
     Returns
     -------
@@ -186,8 +326,8 @@ def run(
     total = camp.n_cases
     if max_cases is not None:
         total = min(total, integer(max_cases, "--max-cases", lo=1))
-    if workers is not None:
-        integer(workers, "--workers", lo=1)
+    check_workers(workers, scheduler)
+    positive(worker_timeout, "--worker-timeout")
     store = None
     if out is not None:
         out = Path(out)
@@ -202,7 +342,7 @@ def run(
             "scenario_hashes": {"base": scenario_sha256(base_data(camp))}}  # fmt: skip
     owned = False
     if todo and client is None:  # connect before writing anything: a bad address is exit 2
-        client, owned = _client(scheduler, workers)
+        client, owned = _client(scheduler, workers, worker_timeout=worker_timeout)
     try:
         if out is not None:
             _write_meta(out, camp, info)
@@ -282,6 +422,7 @@ def run_variants(
         ``status: error``.
     """
     camp = campaign if isinstance(campaign, Campaign) else load_campaign(campaign)
+    check_workers(workers, scheduler)
     idx = (
         list(range(camp.n_cases))
         if cases is None

@@ -48,7 +48,7 @@ from fodesign.scenario.load import parse_yaml, scenario_from_data, scenario_text
 BUILTIN_PACKAGE = "fodesign.sweep.builtin"
 TOP_KEYS = {
     "name", "description", "base", "t_end", "step", "method", "controller", "faults", "seed",
-    "cases", "vary", "grid", "samples", "summary",
+    "cases", "vary", "grid", "samples", "summary", "fingerprint",
 }  # fmt: skip
 DISTRIBUTIONS = ("uniform", "normal", "choice")
 #: Metrics a summary map may show (keys of :func:`fodesign.metrics.trajectory_metrics`).
@@ -59,6 +59,9 @@ METRICS = (
 )  # fmt: skip
 #: Largest campaign (cases x grid cells) accepted: a typo must not queue a billion tasks.
 MAX_CASES = 1_000_000
+#: Most grid values and choice options in all: each is validated against the base scenario
+#: before any case runs (~30 ms each for the repaired network), so this bounds that to ~30 s.
+MAX_VALUES = 1_000
 
 
 @dataclass(frozen=True)
@@ -435,10 +438,28 @@ def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
     if not isinstance(faults, bool):
         raise ScenarioError("faults", f"expected true or false, got {echo(faults)}")
     vary_raw, grid_raw = (_mapping(d.get(k) or {}, k) for k in ("vary", "grid"))
+    if not isinstance(d.get("fingerprint", ""), str):  # written by a sweep; a record only
+        raise ScenarioError("fingerprint", f"expected a string, got {echo(d['fingerprint'])}")
+    # the sizes first, before any value is validated (each costs a scenario validation)
+    grid = tuple((str(p), _grid_values(v, f"grid.{p}")) for p, v in grid_raw.items())
+    cases = integer(d.get("cases", 1), "cases", lo=1)
+    n_cases = cases * math.prod(len(v) for _, v in grid)
+    if n_cases > MAX_CASES:
+        raise ScenarioError("cases", f"expected at most {MAX_CASES} cases (cases x grid "
+                                     f"cells), got {n_cases:.4g}")  # fmt: skip
+    n_values = sum(len(v) for _, v in grid) + sum(
+        len(v["choice"]) if isinstance(v, Mapping) and isinstance(v.get("choice"), Sequence)
+        else 1 for v in vary_raw.values()
+    )  # fmt: skip
+    if n_values > MAX_VALUES:
+        raise ScenarioError("grid", f"expected at most {MAX_VALUES} grid values and choice "
+                                    f"options in all (each is validated against the base "
+                                    f"scenario), got {n_values}")  # fmt: skip
+    _check_size(sc, t_end, step, method, integer(d.get("samples", 10_000), "samples", lo=2),
+                blame="step" if step < sc.simulation.step else "t_end")  # fmt: skip
     vary = tuple((str(p), _distribution(v, f"vary.{p}", _leaf_sizes(base_data, str(p),
                                                                      f"vary.{p}")))
                  for p, v in vary_raw.items())  # fmt: skip
-    grid = tuple((str(p), _grid_values(v, f"grid.{p}")) for p, v in grid_raw.items())
     _check_paths(base_data, vary, grid)
     summary = _keys(d.get("summary") or {}, "summary", {"metric", "worst"})
     metric = summary.get("metric", "rmse_after_transient")
@@ -449,14 +470,48 @@ def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
         name=_campaign_name(d["name"]), description=str(d.get("description", "")), base=base,
         base_text=text, t_end=t_end, step=step, method=method, controller=controller,
         faults=faults, seed=integer(d.get("seed", 0), "seed", lo=0),
-        cases=integer(d.get("cases", 1), "cases", lo=1), vary=vary, grid=grid, metric=metric,
+        cases=cases, vary=vary, grid=grid, metric=metric,
         worst=integer(summary.get("worst", 5), "summary.worst", lo=0, hi=100),
         samples=integer(d.get("samples", 10_000), "samples", lo=2),
     )  # fmt: skip
-    if camp.n_cases > MAX_CASES:
-        raise ScenarioError("cases", f"expected at most {MAX_CASES} cases (cases x grid "
-                                     f"cells), got {camp.n_cases}")  # fmt: skip
     return camp
+
+
+def _check_size(sc, t_end: float, step: float, method: str, samples: int, *, blame: str) -> None:
+    """Refuse a campaign whose every case would be refused by the simulator's memory estimate
+    (:mod:`fodesign.simulation.resources`, the default limit: half of the machine's memory),
+    before any case runs (``t_end: 1e9`` must not record a million errors)."""
+    from fodesign.errors import ResourceError
+    from fodesign.simulation.resources import (
+        default_memory_limit,
+        estimate_run,
+        format_bytes,
+        resolve_history,
+    )
+    from fodesign.symbolic.layout import layout_of
+
+    steps = min(t_end / step, 1e300)
+    every = max(1, math.ceil(math.ceil(steps) / samples)) if steps < 1e15 else 1e15
+    evals = sc.simulation.correctors + 1 if method == "pece" else 4
+    orders = {f.order for f in sc.followers} | {ld.order for ld in sc.leaders}
+
+    def estimate(kind: str):
+        return estimate_run(t_end, step, layout_of(sc).size, evals_per_step=evals, history=kind,
+                            soe_tol=sc.simulation.soe_tol, save_every=int(every),
+                            n_orders=len(orders))  # fmt: skip
+
+    limit = default_memory_limit()
+    history = resolve_history(sc.simulation.history, limit, estimate)
+    est = estimate(history)
+    if est.bytes > limit:
+        soe = estimate("soe")
+        way = ("; with the short-memory history it needs " + format_bytes(soe.bytes) +
+               ": set 'history: soe' under 'simulation:' of the base scenario"
+               if history != "soe" and soe.bytes <= limit else "")  # fmt: skip
+        raise ResourceError(blame, f"expected cases that fit the memory, got {est.steps:.3g} "
+                                   f"steps x {est.states} states needing "
+                                   f"{format_bytes(est.bytes)} each (history {history}), at "
+                                   f"most {format_bytes(limit)}{way}")  # fmt: skip
 
 
 def list_campaigns() -> list[str]:
@@ -481,8 +536,7 @@ def load_campaign(name_or_path: str | Path) -> Campaign:
     if not path.is_file():
         raise ScenarioError("campaign", f"expected a built-in campaign {list_campaigns()} or a "
                                         f"readable file, got {str(path)!r}")  # fmt: skip
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError("campaign", f"cannot read {str(path)!r}: {exc}") from None
+    from fodesign.atomic import read_input  # bounded: a 2 GB file is refused before reading
+
+    text = read_input(path, "campaign", what="campaign file")
     return campaign_from_data(parse_yaml(text, str(path)), where=path.parent)

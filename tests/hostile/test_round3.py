@@ -1,0 +1,389 @@
+"""Hostile input, round 3 (issue 25): outputs that never escape --out, inputs never overwritten,
+schedulers that fail fast, sizes refused before work, undefined metrics.
+
+Each case goes through the entry point where the class was found and asserts the exit code, no
+``Traceback``, one capped line naming the user's option or field, nothing written on exit 2, no
+byte changed outside ``--out`` and the user's files byte-identical.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import socket
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tests.hostile.test_hostile import assert_clean, listing, run_inproc, run_limited, write
+
+TINY = {"name": "tiny", "base": "repaired", "t_end": 0.02, "step": 0.002, "seed": 1, "cases": 1,
+        "samples": 100}  # fmt: skip
+
+
+def snapshot(root: Path) -> dict[str, str]:
+    """Every path below ``root`` (links not followed) with a hash of its bytes or its link."""
+    out = {}
+    for p in sorted(root.rglob("*")):
+        rel = str(p.relative_to(root))
+        if p.is_symlink():
+            out[rel] = "-> " + os.readlink(p)
+        elif p.is_file():
+            out[rel] = hashlib.sha256(p.read_bytes()).hexdigest()
+        else:
+            out[rel] = "dir"
+    return out
+
+
+@pytest.fixture
+def elsewhere(tmp_path: Path) -> Path:
+    """A folder outside --out with a file in it (what a planted link points to)."""
+    d = tmp_path / "elsewhere"
+    d.mkdir()
+    (d / "precious.txt").write_text("keep me\n")
+    return d
+
+
+# ----------------------------------------------------------------------------- 1. symlinks
+@pytest.mark.parametrize(
+    ("cmd", "link", "to_dir"),
+    [
+        (["simulate", "repaired", "--t-end", "0.02"], "controls.png", False),
+        (["simulate", "repaired", "--t-end", "0.02"], "trajectory.npz", False),
+        (["report", "repaired", "--quick", "--no-fair-comparison"], "figures", True),
+        (["report", "repaired", "--quick", "--no-fair-comparison"], "report.html", False),
+        (["codegen", "repaired"], "Makefile", False),
+    ],
+    ids=["simulate-png", "simulate-npz", "report-figures", "report-html", "codegen-makefile"],
+)
+def test_a_link_planted_in_out_is_refused_before_any_work(tmp_path, capsys, elsewhere, cmd,
+                                                          link, to_dir):  # fmt: skip
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / link).symlink_to(elsewhere if to_dir else elsewhere / "precious.txt")
+    before, outside = snapshot(out), snapshot(elsewhere)
+    res = run_inproc([*cmd, "--out", str(out)], capsys)
+    assert_clean(res, 2, "--out")
+    assert "symbolic link" in res.err and link in res.err
+    assert res.seconds < 10, "refused before computing"
+    assert snapshot(out) == before and snapshot(elsewhere) == outside
+
+
+@pytest.mark.parametrize("link", ["results", "figures", "cases"])
+def test_sweep_refuses_a_linked_subfolder(tmp_path, capsys, elsewhere, link):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / link).symlink_to(elsewhere, target_is_directory=True)
+    camp = write(tmp_path, TINY, "c.yaml")
+    before, outside, user = snapshot(out), snapshot(elsewhere), camp.read_bytes()
+    res = run_inproc(["sweep", str(camp), "--out", str(out), "-q", "--workers", "1"], capsys)
+    assert_clean(res, 2, "--out")
+    assert res.seconds < 10
+    assert snapshot(out) == before and snapshot(elsewhere) == outside
+    assert camp.read_bytes() == user
+
+
+def test_the_write_layer_never_follows_a_link_planted_during_the_run(tmp_path, elsewhere):
+    """A link that appears after the check (a race) is refused by the write itself."""
+    from fodesign.atomic import check_output_dir, write_text
+    from fodesign.errors import OutputPathError
+
+    out = check_output_dir(tmp_path / "out", "--out", dirs=("figures",))
+    out.mkdir()
+    (out / "figures").symlink_to(elsewhere, target_is_directory=True)
+    outside = snapshot(elsewhere)
+    with pytest.raises(OutputPathError, match="symbolic link") as exc:
+        write_text(out / "figures" / "a.png", "x")
+    assert exc.value.field == "--out"
+    (out / "b.txt").symlink_to(elsewhere / "precious.txt")
+    with pytest.raises(OutputPathError, match="symbolic link"):
+        write_text(out / "b.txt", "overwritten?")
+    assert snapshot(elsewhere) == outside
+
+
+# ----------------------------------------------------------------------------- 2. names in --out
+@pytest.mark.parametrize(
+    ("cmd", "name", "kind"),
+    [
+        (["simulate", "repaired", "--t-end", "0.02"], "trajectory.npz", "dir"),
+        (["simulate", "repaired", "--t-end", "0.02"], "states_s1.svg", "dir"),
+        (["report", "repaired", "--quick", "--no-fair-comparison"], "report.md", "dir"),
+        (["report", "repaired", "--quick", "--no-fair-comparison"], "figures", "file"),
+        (["codegen", "repaired"], "toy_network.h", "dir"),
+        (["sweep", "{camp}", "-q", "--workers", "1"], "results.parquet", "dir"),
+        (["sweep", "{camp}", "-q", "--workers", "1"], "results", "file"),
+        (["sweep", "{camp}", "-q", "--workers", "1"], "cases", "file"),
+    ],
+    ids=[
+        "sim-npz-dir",
+        "sim-svg-dir",
+        "report-md-dir",
+        "report-figures-file",
+        "codegen-h-dir",
+        "sweep-parquet-dir",
+        "sweep-results-file",
+        "sweep-cases-file",
+    ],  # fmt: skip
+)
+def test_a_wrong_kind_where_an_output_goes_is_refused_before_work(tmp_path, capsys, cmd, name,
+                                                                  kind):  # fmt: skip
+    out = tmp_path / "out"
+    out.mkdir()
+    if kind == "dir":
+        (out / name).mkdir()
+        (out / name / "inside").write_text("mine")
+    else:
+        (out / name).write_text("mine")
+    camp = write(tmp_path, TINY, "c.yaml")
+    before = snapshot(out)
+    res = run_inproc([a.format(camp=camp) for a in cmd] + ["--out", str(out)], capsys)
+    assert_clean(res, 2, "--out")
+    assert name in res.err
+    assert res.seconds < 10, "refused before computing"
+    assert snapshot(out) == before
+
+
+def test_staged_folder_checks_every_name_before_moving_one(tmp_path):
+    """codegen moved 19 of 20 files before failing on the 20th: now none moves."""
+    from fodesign.atomic import staged_directory, write_text
+    from fodesign.errors import OutputPathError
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "z.h").mkdir()
+    before = snapshot(out)
+    with pytest.raises(OutputPathError, match="z.h"), staged_directory(out) as stage:
+        for name in ("a.h", "b.c", "z.h"):
+            write_text(stage / name, name)
+    assert snapshot(out) == before
+
+
+# ----------------------------------------------------------------------------- 3. user's files
+def test_sweep_never_overwrites_the_campaign_file_given(tmp_path, capsys):
+    folder = tmp_path / "dir"
+    folder.mkdir()
+    camp = folder / "campaign.yaml"
+    camp.write_text("# my campaign, with my comments\n" + yaml.safe_dump(TINY))
+    before = snapshot(folder)
+    res = run_inproc(["sweep", str(camp), "--out", str(folder), "-q", "--workers", "1"], capsys)
+    assert_clean(res, 2, "--out")
+    assert "campaign" in res.err
+    assert snapshot(folder) == before
+
+
+def test_a_sweeps_own_campaign_file_runs_again(tmp_path, capsys):
+    out = tmp_path / "out"
+    res = run_inproc(["sweep", str(write(tmp_path, TINY, "c.yaml")), "--out", str(out), "-q",
+                      "--workers", "1"], capsys)  # fmt: skip
+    assert_clean(res, 0)
+    own = out / "campaign.yaml"
+    text = own.read_bytes()
+    # on its own folder: resumed (nothing to compute), the file left byte-identical
+    res = run_inproc(["sweep", str(own), "--out", str(out), "-q", "--workers", "1"], capsys)
+    assert_clean(res, 0)
+    assert own.read_bytes() == text
+    assert '"cases_reused": 1' in (out / "run.json").read_text()
+    # into a new folder: the same campaign (same fingerprint, same resolved file)
+    res = run_inproc(["sweep", str(own), "--out", str(tmp_path / "again"), "-q", "--workers",
+                      "1"], capsys)  # fmt: skip
+    assert_clean(res, 0)
+    assert (tmp_path / "again" / "campaign.yaml").read_bytes() == text
+    # 16b: a 0.02 s run has no window after the 5 s transient: undefined, not a number
+    import pandas as pd
+
+    df = pd.read_parquet(out / "results.parquet")
+    assert df["rmse_after_transient"].isna().all() and df["rmse"].notna().all()
+
+
+# ----------------------------------------------------------------------------- 4. scenario show
+@pytest.mark.parametrize("name", ["/etc/passwd", "{tmp}/notes.txt", "{tmp}/fake.yaml"])
+def test_scenario_show_prints_only_scenarios(tmp_path, capsys, name):
+    (tmp_path / "notes.txt").write_text("secret: 1\n")
+    (tmp_path / "fake.yaml").write_text("root:x:0:0:root:/root:/bin/bash\n")
+    res = run_inproc(["scenario", "show", name.format(tmp=tmp_path)], capsys)
+    assert_clean(res, 2, "scenario")
+    assert res.out == ""
+
+
+def test_scenario_show_prints_a_scenario_file(tmp_path, capsys):
+    from fodesign.scenario.load import scenario_text
+
+    path = write(tmp_path, scenario_text("repaired")[0], "mine.yml")
+    res = run_inproc(["scenario", "show", str(path)], capsys)
+    assert_clean(res, 0)
+    assert res.out == path.read_text()
+
+
+# ----------------------------------------------------------------------------- 5-7. schedulers
+@pytest.fixture
+def silent_service():
+    """A TCP service that accepts connections and never answers (like an HTTP server)."""
+    srv = socket.create_server(("127.0.0.1", 0))
+    conns: list[socket.socket] = []
+    stop = threading.Event()
+
+    def serve() -> None:
+        srv.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                conns.append(srv.accept()[0])
+            except OSError:
+                continue
+
+    th = threading.Thread(target=serve, daemon=True)
+    th.start()
+    yield f"tcp://127.0.0.1:{srv.getsockname()[1]}"
+    stop.set()
+    th.join()
+    for c in conns:
+        c.close()
+    srv.close()
+
+
+def _sweep(tmp_path, capsys, *extra):
+    out = tmp_path / "out"
+    camp = write(tmp_path, TINY, "c.yaml")
+    res = run_inproc(["sweep", str(camp), "--out", str(out), "-q", *extra], capsys)
+    return res, out
+
+
+def test_a_service_that_is_not_dask_fails_fast(tmp_path, capsys, silent_service):
+    res, out = _sweep(tmp_path, capsys, "--scheduler", silent_service)
+    assert_clean(res, 2, "--scheduler")
+    assert "handshake" in res.err and res.seconds < 15
+    assert listing(out) == []
+
+
+def test_a_closed_port_fails_fast(tmp_path, capsys):
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    res, out = _sweep(tmp_path, capsys, "--scheduler", f"tcp://127.0.0.1:{port}")
+    assert_clean(res, 2, "--scheduler")
+    assert res.seconds < 15 and listing(out) == []
+
+
+def test_a_scheduler_without_workers_times_out_naming_it(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp",
+                                  dashboard_address=":0", silence_logs=40) as cluster:  # fmt: skip
+        res, out = _sweep(tmp_path, capsys, "--scheduler", cluster.scheduler_address,
+                          "--worker-timeout", "1")  # fmt: skip
+    assert_clean(res, 2, "--scheduler")
+    assert "--worker-timeout" in res.err and "worker" in res.err
+    assert listing(out) == [], "run.json must not be written before a worker is there"
+
+
+@pytest.mark.parametrize("address", ["tls://127.0.0.1:8786", "ucx://127.0.0.1:8786",
+                                     "ws://127.0.0.1:8786", "tcp://"])  # fmt: skip
+def test_unsupported_scheduler_protocols_are_refused(tmp_path, capsys, address):
+    res, out = _sweep(tmp_path, capsys, "--scheduler", address)
+    assert_clean(res, 2, "--scheduler")
+    assert res.seconds < 10 and listing(out) == []
+
+
+@pytest.mark.parametrize(
+    "cmd",
+    [
+        ["sweep", "{camp}", "--out", "{out}", "-q"],
+        ["tune", "repaired", "--controller", "pid", "--budget", "2", "--out", "{out}/t.json"],
+        ["report", "repaired", "--quick", "--out", "{out}"],
+    ],
+    ids=["sweep", "tune", "report"],
+)
+def test_workers_are_capped(tmp_path, capsys, cmd):
+    out = tmp_path / "out"
+    camp = write(tmp_path, TINY, "c.yaml")
+    args = [a.format(camp=camp, out=out) for a in cmd] + ["--workers", "10000"]
+    res = run_inproc(args, capsys)
+    assert_clean(res, 2, "--workers")
+    assert "cores" in res.err and res.seconds < 10
+    assert listing(out) == []
+
+
+# ----------------------------------------------------------------------------- 8. sizes first
+def test_case_count_is_checked_before_any_grid_value(tmp_path):
+    camp = dict(TINY, grid={f"followers.{i}.initial.0": np.linspace(-1, 1, 11_000).tolist()
+                            for i in range(8)})  # fmt: skip
+    out = tmp_path / "out"
+    res = run_limited(["sweep", str(write(tmp_path, camp, "c.yaml")), "--out", str(out), "-q"],
+                      tmp_path)  # fmt: skip
+    assert_clean(res, 2, "cases")
+    assert res.seconds < 30 and listing(out) == []
+
+
+def test_grid_values_are_bounded(tmp_path, capsys):
+    camp = dict(TINY, cases=1, grid={"controller.gamma3": list(range(1, 1002))})
+    out = tmp_path / "out"
+    res = run_inproc(["sweep", str(write(tmp_path, camp, "c.yaml")), "--out", str(out), "-q"],
+                     capsys)  # fmt: skip
+    assert_clean(res, 2, "grid")
+    assert res.seconds < 10 and listing(out) == []
+
+
+@pytest.mark.parametrize(
+    ("change", "field"), [({"t_end": 1e9}, "t_end"), ({"t_end": 1.0, "step": 1e-12}, "step")]
+)
+def test_campaign_too_large_for_memory_is_refused_before_running(tmp_path, capsys, change,
+                                                                 field):  # fmt: skip
+    out = tmp_path / "out"
+    res = run_inproc(["sweep", str(write(tmp_path, dict(TINY, **change), "c.yaml")), "--out",
+                      str(out), "-q"], capsys)  # fmt: skip
+    assert_clean(res, 2, field)
+    assert "memory" in res.err and res.seconds < 10 and listing(out) == []
+
+
+# ----------------------------------------------------------------------------- 9. huge files
+@pytest.mark.parametrize(
+    ("cmd", "field"),
+    [
+        (["check", "{big}"], "scenario"),
+        (["scenario", "show", "{big}"], "scenario"),
+        (["sweep", "{big}", "--out", "{tmp}/out", "-q"], "campaign"),
+        (["topology", "{big}", "--leaders", "L1"], "big"),
+    ],
+    ids=["check", "scenario-show", "sweep", "topology"],
+)
+def test_a_huge_input_file_is_refused_before_it_is_read(tmp_path, cmd, field):
+    big = tmp_path / "big.yaml"
+    with open(big, "wb") as fh:  # sparse: 2 GiB that cost nothing on disk
+        fh.truncate(2 << 30)
+    res = run_limited([a.format(big=big, tmp=tmp_path) for a in cmd], tmp_path)
+    assert_clean(res, 2, field)
+    assert "MiB" in res.err and res.seconds < 20
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_fifo_is_not_read(tmp_path, capsys):
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+    res = run_inproc(["check", str(fifo)], capsys)
+    assert_clean(res, 2, "scenario")
+    assert res.seconds < 5
+
+
+# ----------------------------------------------------------------------------- 16b. metrics
+def test_metrics_on_an_empty_or_one_point_window_are_undefined():
+    from fodesign.metrics import chatter_index, containment_metrics, rmse
+
+    t = np.linspace(0.0, 5.0, 501)
+    leaders = np.broadcast_to(np.array([[0.0, 0, 0], [1.0, 0, 0]]), (t.size, 2, 3))
+    followers = np.stack([0.5 + 0 * t, np.exp(-t), 0 * t], 1)[:, None, :]
+    u = np.sin(t)[:, None, None] * np.ones((1, 1, 3))
+    m = containment_metrics(t, followers, leaders, band=0.02, transient=5.0, controls=u)
+    assert m["rmse_after_transient"] is None  # [5, 5]: one sample, no time average
+    assert m["max_abs_u_after_transient"] is None and m["chatter_index"]["after_transient"] is None
+    assert m["rmse"] is not None and math.isfinite(m["rmse"])
+    assert math.isnan(rmse(t, np.exp(-t), after=5.0))
+    assert math.isnan(chatter_index(t[:2], u[:2]))
+    longer = np.linspace(0.0, 6.0, 601)
+    lf = np.stack([0.5 + 0 * longer, np.exp(-longer), 0 * longer], 1)[:, None, :]
+    ll = np.broadcast_to(leaders[:1], (longer.size, 2, 3))
+    m6 = containment_metrics(longer, lf, ll, band=0.02, transient=5.0)
+    # on [5, 6] the distance is exp(-t): its time-weighted RMS, by the exact integral
+    exact = math.sqrt((math.exp(-10) - math.exp(-12)) / 2)
+    assert m6["rmse_after_transient"] == pytest.approx(exact, rel=1e-4)
