@@ -58,19 +58,26 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
 
         q = integer(args.followers, "--followers", lo=1, hi=MAX_FOLLOWERS)
         seed = integer(args.seed, "--seed", lo=0)
+        _scenario_file(args.base)  # BASE: a built-in or a valid scenario file (a campaign: 2)
         sys.stdout.write(scaled_scenario(q, seed=seed, base=args.base).source)
         return EXIT_OK
-    if args.name not in list_scenarios():  # only a scenario file: never any file named
-        from fodesign.errors import echo
-
-        if Path(args.name).suffix.lower() not in (".yaml", ".yml"):
-            raise ScenarioError("scenario", f"expected a built-in name {list_scenarios()} or a "
-                                            f".yaml/.yml scenario file, got "
-                                            f"{echo(args.name)}")  # fmt: skip
-        load_scenario(args.name)  # a valid scenario, or exit 2 naming its field
+    _scenario_file(args.name)  # only a scenario: never any file named
     text, _ = scenario_text(args.name)
     sys.stdout.write(text)
     return EXIT_OK
+
+
+def _scenario_file(name: str) -> None:
+    """A built-in name, or a .yaml/.yml file that is a valid scenario (else exit 2)."""
+    from fodesign.errors import echo
+    from fodesign.scenario import list_scenarios, load_scenario
+
+    if name in list_scenarios():
+        return
+    if Path(name).suffix.lower() not in (".yaml", ".yml"):
+        raise ScenarioError("scenario", f"expected a built-in name {list_scenarios()} or a "
+                                        f".yaml/.yml scenario file, got {echo(name)}")  # fmt: skip
+    load_scenario(name)  # a valid scenario, or exit 2 naming its field
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -181,10 +188,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                            files=names)  # fmt: skip
     limit = None if args.max_memory is None else args.max_memory * 2**30
     controller = _compiled_controllers(scenario) if args.controller == "c" else args.controller
-    traj = simulate(scenario, controller=controller, faults=not args.no_faults,
-                    t_end=t_end, step=step, method=args.method, save_every=every,
-                    history=args.history, soe_tol=args.soe_tol, engine=args.engine,
-                    memory_limit=limit, progress=text_progress(t_end=t_end))  # fmt: skip
+    try:
+        traj = simulate(scenario, controller=controller, faults=not args.no_faults,
+                        t_end=t_end, step=step, method=args.method, save_every=every,
+                        history=args.history, soe_tol=args.soe_tol, engine=args.engine,
+                        memory_limit=limit, progress=text_progress(t_end=t_end))  # fmt: skip
+    except FodesignError as exc:  # name the option the user wrote, not the keyword
+        field = _simulate_option(exc, args)
+        if field == exc.field:
+            raise
+        raise type(exc)(field, exc.message) from None
     with staged_directory(out) as stage:  # moved into --out only once every file is made
         traj.save(stage / "trajectory.npz")
         if not args.no_plots:
@@ -223,6 +236,20 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 CODEGEN_FILES = ("*.h", "*.c", "Makefile", "README.md", "*.json")
 
 
+def _simulate_option(exc: FodesignError, args: argparse.Namespace) -> str:
+    """The command-line option behind a field of :func:`fodesign.simulate` (issue 25)."""
+    from fodesign.errors import ResourceError
+
+    if isinstance(exc, ResourceError) and args.max_memory is not None:
+        return "--max-memory"  # the estimate is over the limit the user set
+    given = {"t_end": args.t_end, "step": args.step, "soe_tol": args.soe_tol,
+             "method": args.method, "history": args.history}  # fmt: skip
+    key = exc.field.removeprefix("simulation.")
+    if key in given and (given[key] is not None or exc.field == key):
+        return "--" + key.replace("_", "-")
+    return {"save_every": "--save-every", "engine": "--engine"}.get(exc.field, exc.field)
+
+
 def _cmd_codegen(args: argparse.Namespace) -> int:
     from codegen.embedded import DEFAULT_HORIZON, DEFAULT_TOL, write_embedded
     from fodesign.atomic import check_output_dir
@@ -241,6 +268,10 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
         pkg = write_embedded(scenario, out, dt_min=args.dt, horizon=horizon, tol=tol)
     except FodesignError as exc:  # name the command-line option, not the keyword
         opt = {"dt_min": "--dt", "horizon": "--horizon", "tol": "--tol", "out": "--out"}
+        if exc.field == "max_ctx_bytes":  # no option is beyond its default: the network is big
+            msg = exc.message.replace(" (max_ctx_bytes)", "")
+            raise type(exc)("scenario", f"{msg}; a larger --dt, a shorter --horizon or a larger "
+                                        "--tol makes it smaller") from None  # fmt: skip
         raise type(exc)(opt.get(exc.field, exc.field), exc.message) from None
     print(
         f"{scenario.name}: {len(pkg.followers)} embedded controllers in {out} "
@@ -553,6 +584,21 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: Longest field and message printed (a 400 KB key must not reach the terminal whole).
+MAX_FIELD, MAX_MESSAGE = 100, 280
+
+
+def _one_line(exc: FodesignError) -> str:
+    """``field: message`` on one line, each part capped (the rest summarised by its length)."""
+
+    def cap(text: str, limit: int) -> str:
+        text = " ".join(str(text).split())  # one line, whatever the input held
+        return text if len(text) <= limit else f"{text[: limit - 30]}... ({len(text)} characters)"
+
+    message = cap(exc.message, MAX_MESSAGE)
+    return f"{cap(exc.field, MAX_FIELD)}: {message}" if exc.field else message
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``fodesign`` console script; returns the exit code.
 
@@ -566,7 +612,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return COMMANDS[args.command](args)
     except FodesignError as exc:
         kind = "blow-up" if isinstance(exc, BlowUpError) else "error"
-        print(f"fodesign: {kind}: {exc}", file=sys.stderr)
+        print(f"fodesign: {kind}: {_one_line(exc)}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("fodesign: interrupted", file=sys.stderr)

@@ -127,6 +127,13 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+#: Edge weights accepted (issue 25): the Laplacian, its Lyapunov certificate and the gains
+#: mix every weight, and weights 1e30 apart leave nothing of the smaller in double precision
+#: (1e15 and 1e-15 crashed the certificate); 1e-12 and 1e12 are the extremes checked to give
+#: a verdict (tests/hostile), the near-singular warning included.
+WEIGHT_MIN, WEIGHT_MAX = 1e-12, 1e12
+
+
 def build_topology(
     nodes: Sequence[str],
     leaders: Sequence[str],
@@ -217,6 +224,9 @@ def build_topology(
         wf = float(w)
         if not (math.isfinite(wf) and wf > 0):
             raise ScenarioError(f"{f}.weight", f"expected a finite weight > 0, got {wf}")
+        if not WEIGHT_MIN <= wf <= WEIGHT_MAX:
+            raise ScenarioError(f"{f}.weight", f"expected a weight in [{WEIGHT_MIN:g}, "
+                                               f"{WEIGHT_MAX:g}], got {wf:g}")  # fmt: skip
         if (src, tgt) in seen:
             raise ScenarioError(
                 f,

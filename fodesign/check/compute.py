@@ -9,6 +9,7 @@ named. An unbounded d̄ or τ̄ is a failed condition, not an error.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 from collections.abc import Sequence
@@ -36,7 +37,7 @@ from fodesign.check.switching import (
     switching_part,
 )
 from fodesign.errors import ScenarioError, echo
-from fodesign.graph import analyse_topology, build_topology
+from fodesign.graph import WEIGHT_MAX, WEIGHT_MIN, analyse_topology, build_topology
 from fodesign.options import name as check_name
 from fodesign.scenario.expr import state_symbols, t
 from fodesign.scenario.model import Scenario
@@ -46,8 +47,9 @@ ASSUMPTION1 = "Assumption 1 fails"
 
 
 # ----------------------------------------------------------------------------- topology part
-def _topology_part(nodes: list[str], leaders: list[str], edges, *, sdp: bool) -> TopologyPart:
-    topo = build_topology(nodes, leaders, edges)
+def _topology_part(nodes: list[str], leaders: list[str], edges, *, sdp: bool,
+                   prefix: str = "") -> TopologyPart:  # fmt: skip
+    topo = build_topology(nodes, leaders, edges, field_prefix=prefix)
     an = analyse_topology(topo)
     if not an.reachable:
         names = ", ".join(an.unreachable)
@@ -181,7 +183,8 @@ def run_check(scenario: Scenario, *, sdp: bool = True) -> CheckResult:
     """
     followers = [f.name for f in scenario.followers]
     leaders = [a.name for a in scenario.leaders]
-    part = _topology_part(followers + leaders, leaders, list(scenario.edges), sdp=sdp)
+    part = _topology_part(followers + leaders, leaders, list(scenario.edges), sdp=sdp,
+                          prefix="topology.")  # fmt: skip
     failures = _topology_failures(part)
     warnings = [part.analysis.warning] if part.analysis.warning else []
     sw, omega_max = _switching(scenario, followers + leaders, leaders, sdp, failures)
@@ -249,12 +252,23 @@ def read_edges_csv(path: str | Path) -> list[tuple[str, str, float]]:
 
     p = Path(path)
     text = read_input(p, str(p), what="edge list", encoding="utf-8-sig")
-    rows = list(csv.reader(text.splitlines()))
-    if not rows or [c.strip() for c in rows[0]] != ["source", "target", "weight"]:
-        got = echo(",".join(rows[0])) if rows else "an empty file"
+    # the file's own line breaks: a quoted field keeps its newline (and is then refused as a
+    # name) instead of silently starting another row
+    reader = csv.reader(io.StringIO(text, newline=""))
+    rows: list[tuple[int, list[str]]] = []  # (the line the row starts on, its fields)
+    start = 1
+    try:
+        for row in reader:
+            rows.append((start, row))
+            start = reader.line_num + 1
+    except csv.Error as exc:  # a field above csv's limit (131072 characters), a stray quote
+        where = f"{p.name} line {start}"
+        raise ScenarioError(where, f"expected source,target,weight fields, got {exc}") from None
+    if not rows or [c.strip() for c in rows[0][1]] != ["source", "target", "weight"]:
+        got = echo(",".join(rows[0][1])) if rows else "an empty file"
         raise ScenarioError(f"{p.name} line 1", f"expected header source,target,weight, got {got}")
     edges = []
-    for k, row in enumerate(rows[1:], start=2):
+    for k, row in rows[1:]:
         if not row or all(not c.strip() for c in row):
             continue
         where = f"{p.name} line {k}"
@@ -265,8 +279,9 @@ def read_edges_csv(path: str | Path) -> list[tuple[str, str, float]]:
             weight = float(w)
         except ValueError:
             raise ScenarioError(where, f"expected a numeric weight, got {echo(w)}") from None
-        if not math.isfinite(weight) or weight <= 0:
-            raise ScenarioError(where, f"expected a positive finite weight, got {echo(w)}")
+        if not WEIGHT_MIN <= weight <= WEIGHT_MAX:  # also nan, inf, <= 0
+            raise ScenarioError(where, f"expected a weight in [{WEIGHT_MIN:g}, {WEIGHT_MAX:g}], "
+                                       f"got {echo(w)}")  # fmt: skip
         check_name(src, f"{where} source")
         check_name(tgt, f"{where} target")
         edges.append((src, tgt, weight))

@@ -255,7 +255,7 @@ def _check_dir(out: Path, campaign: Campaign) -> None:
                                        f"{echo(str(out))}: the sweep writes its resolved "
                                        "campaign.yaml there, over the campaign given (use "
                                        "another --out)")  # fmt: skip
-    own = is_user_input(prev)  # then it is this campaign's own resolved file: left as it is
+    own = is_user_input(prev) and not prev.is_symlink()  # its own resolved file: kept as is
     files = [f for f in OUTPUT_FILES if not (own and f == "campaign.yaml")]
     check_output_dir(out, "--out", files=files, dirs=OUTPUT_DIRS)
     if prev.is_file():

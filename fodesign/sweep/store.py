@@ -59,16 +59,19 @@ class CaseStore:
 
     def _read(self, path: Path) -> dict | None:
         try:
+            if path.is_symlink() or path.stat().st_size > MAX_CASE_BYTES:
+                return None  # not a file this store wrote: recomputed (and then replaced)
             doc = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError):
             return None  # unreadable: treated as missing, so it is recomputed
         if not isinstance(doc, dict) or doc.get("fingerprint") != self.fingerprint:
             return None
         row = doc.get("row")
         if not isinstance(row, dict):
             return None
-        return {k: _NONFINITE.get(v, v) if isinstance(v, str) and k not in _TEXT else v
-                for k, v in row.items()}  # fmt: skip
+        row = {k: _NONFINITE.get(v, v) if isinstance(v, str) and k not in _TEXT else v
+               for k, v in row.items()}  # fmt: skip
+        return row if _valid_row(row) else None
 
     def rows(self) -> dict[int, dict]:
         """``{case: row}`` of every readable case file of this campaign."""
@@ -110,6 +113,35 @@ class CaseStore:
 
 #: Columns that hold text even when it reads "inf" or "nan" (messages, names).
 _TEXT = {"status", "message", "blowup_agent", "blowup_variable", "scenario_sha256"}
+#: Largest case file read back (a row is ~2 KB): anything larger was not written by a sweep.
+MAX_CASE_BYTES = 1 << 20
+#: Typed columns of a stored row (checked after the non-finite strings are restored).
+_INTS = ("case", "draw", "seed")
+_NUMBERS = ("blowup_time", "t_last", "wall_s", "solver_s")
+
+
+def _valid_row(row: dict) -> bool:
+    """Whether a stored row has the columns and types of :func:`~fodesign.sweep.worker.run_case`
+    (a file with the right fingerprint but a hand-edited or truncated row is recomputed)."""
+    from fodesign.sweep.spec import METRICS
+    from fodesign.sweep.worker import STATUSES
+
+    def integer(v: object) -> bool:
+        return isinstance(v, int) and not isinstance(v, bool)
+
+    def number(v: object) -> bool:
+        return isinstance(v, int | float) and not isinstance(v, bool)
+
+    # required: the case and its status; any other column of a run_case row, of its type
+    return (
+        integer(row.get("case"))
+        and row["case"] >= 0
+        and row.get("status") in STATUSES
+        and all(integer(row[k]) for k in _INTS if k in row)
+        and isinstance(row.get("success", False), bool)
+        and all(isinstance(row[k], str) for k in _TEXT if k in row)
+        and all(number(row[k]) for k in (*_NUMBERS, *METRICS) if k in row)
+    )
 
 
 def frame(rows: list[dict]) -> pd.DataFrame:

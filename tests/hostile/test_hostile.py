@@ -174,8 +174,8 @@ def test_empty_file_says_so(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("args", "field"),
     [
-        (["simulate", "repaired", "--t-end", "1e12"], "t_end"),
-        (["simulate", "repaired", "--step", "1e-300"], "step"),
+        (["simulate", "repaired", "--t-end", "1e12"], "--t-end"),  # the option given (issue 25)
+        (["simulate", "repaired", "--step", "1e-300"], "--step"),
         (["codegen", "repaired", "--dt", "1e-300"], "--dt"),
     ],
 )

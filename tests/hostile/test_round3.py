@@ -387,3 +387,99 @@ def test_metrics_on_an_empty_or_one_point_window_are_undefined():
     # on [5, 6] the distance is exp(-t): its time-weighted RMS, by the exact integral
     exact = math.sqrt((math.exp(-10) - math.exp(-12)) / 2)
     assert m6["rmse_after_transient"] == pytest.approx(exact, rel=1e-4)
+
+
+# ----------------------------------------------------------------------------- 14. resume
+@pytest.mark.parametrize(
+    "edit",
+    [
+        lambda row: row.pop("status"),
+        lambda row: row.update(status=7),
+        lambda row: row.update(case="zero"),
+        lambda row: row.update(final_error=[1, 2]),
+    ],
+    ids=["missing-status", "bad-status", "bad-case", "list-metric"],
+)
+def test_resume_recomputes_a_case_whose_row_is_broken(tmp_path, capsys, edit):
+    import json
+
+    out = tmp_path / "out"
+    camp = write(tmp_path, TINY, "c.yaml")
+    args = ["sweep", str(camp), "--out", str(out), "-q", "--workers", "1"]
+    assert_clean(run_inproc(args, capsys), 0)
+    case = out / "results" / "case-000000.json"
+    doc = json.loads(case.read_text())
+    edit(doc["row"])
+    case.write_text(json.dumps(doc))
+    res = run_inproc(args, capsys)
+    assert_clean(res, 0)
+    assert json.loads((out / "run.json").read_text())["cases_computed"] == 1
+
+
+# ----------------------------------------------------------------------------- 15. edges
+def _with_weight(tmp_path: Path, w: float) -> Path:
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    d["topology"]["edges"][0]["weight"] = w
+    return write(tmp_path, d)
+
+
+@pytest.mark.parametrize("w", [1e15, 1e-15, 1e308])
+def test_edge_weights_at_the_edges_are_refused_naming_the_edge(tmp_path, capsys, w):
+    res = run_inproc(["check", str(_with_weight(tmp_path, w)), "-q"], capsys)
+    assert_clean(res, 2, "topology.edges[0].weight")
+    res = run_inproc(["simulate", str(_with_weight(tmp_path, w)), "--t-end", "0.01", "--out",
+                      str(tmp_path / "o")], capsys)  # fmt: skip
+    assert_clean(res, 2, "topology.edges[0].weight")
+    assert listing(tmp_path / "o") == []
+
+
+@pytest.mark.parametrize(
+    ("row", "field"),
+    [
+        ("L1,F1,1e15", "edges.csv line 2"),
+        ("L1,F1,1e-15", "edges.csv line 2"),
+        ("L1," + "F" * 200_000 + ",1", "edges.csv line 2"),
+        ('L1,"F1\nF2",1', "edges.csv line 2"),  # a newline in a quoted name: not another row
+    ],
+    ids=["huge-weight", "tiny-weight", "200k-name", "newline-in-name"],
+)
+def test_edge_list_rows_at_the_edges(tmp_path, capsys, row, field):
+    csv = tmp_path / "edges.csv"
+    csv.write_text(f"source,target,weight\n{row}\nF1,F2,1\n")
+    res = run_inproc(["topology", str(csv), "--leaders", "L1", "--no-sdp"], capsys)
+    assert_clean(res, 2, field)
+
+
+def test_scenario_scale_refuses_a_campaign_as_base(tmp_path, capsys):
+    res = run_inproc(["scenario", "scale", str(write(tmp_path, TINY, "c.yaml")), "--followers",
+                      "3"], capsys)  # fmt: skip
+    assert_clean(res, 2)
+    assert res.out == ""
+
+
+# ----------------------------------------------------------------------------- 17. names
+def test_a_huge_campaign_key_is_echoed_capped(tmp_path, capsys):
+    camp = dict(TINY, vary={"x" * 300_000: {"uniform": [0, 1]}})
+    res = run_inproc(["sweep", str(write(tmp_path, camp, "c.yaml")), "--out",
+                      str(tmp_path / "out"), "-q"], capsys)  # fmt: skip
+    assert_clean(res, 2, "vary.xxx")  # assert_clean: one line under 400 characters
+    assert "300005 characters" in res.err
+    assert listing(tmp_path / "out") == []
+
+
+@pytest.mark.parametrize(
+    ("extra", "option"),
+    [
+        (["--history", "soe", "--soe-tol", "0.5"], "--soe-tol"),
+        (["--max-memory", "1e-6"], "--max-memory"),
+        (["--step", "1e-9"], "--step"),
+    ],
+)
+def test_simulate_names_the_option_the_user_wrote(tmp_path, capsys, extra, option):
+    out = tmp_path / "o"
+    res = run_inproc(["simulate", "repaired", "--t-end", "0.01", *extra, "--out", str(out)],
+                     capsys)  # fmt: skip
+    assert_clean(res, 2, option)
+    assert "simulation." not in res.err.split(":")[2] and listing(out) == []

@@ -110,8 +110,9 @@ def test_negative_constant_delay_is_one_line_exit_2(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(("args", "field"), [
-    (["--step", "1e-300"], "simulation.step"), (["--t-end", "1e12"], "simulation.t_end"),
-    (["--t-end", "1", "--max-memory", "0.001"], "simulation.t_end"),
+    # the option the user wrote (issue 25), not the scenario key it overrides
+    (["--step", "1e-300"], "--step"), (["--t-end", "1e12"], "--t-end"),
+    (["--t-end", "1", "--max-memory", "0.001"], "--max-memory"),
 ])  # fmt: skip
 def test_oversized_run_is_refused_with_the_estimate(tmp_path, capsys, args, field):
     out = tmp_path / "nothing"
@@ -187,7 +188,7 @@ def test_history_soe_from_the_cli(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(("args", "option"), [
-    (["--soe-tol", "-1"], "--soe-tol"), (["--soe-tol", "0.5"], "soe_tol"),
+    (["--soe-tol", "-1"], "--soe-tol"), (["--soe-tol", "0.5"], "--soe-tol"),
 ])  # fmt: skip
 def test_bad_soe_tol_exits_2(tmp_path, capsys, args, option):
     out = tmp_path / "x"
