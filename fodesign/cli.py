@@ -233,7 +233,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 #: What ``fodesign codegen`` writes into --out (headers, sources, Makefile, README, manifest).
-CODEGEN_FILES = ("*.h", "*.c", "Makefile", "README.md", "*.json")
+CODEGEN_FILES = ("*.h", "*.c", "Makefile", "README.md", "*_manifest.json")
 
 
 def _simulate_option(exc: FodesignError, args: argparse.Namespace) -> str:

@@ -180,6 +180,8 @@ def smooth_control(sc: Scenario, inp: ClaimInputs) -> Outcome:
     m = rec["metrics"]
     ch = m["chatter_index"]
     verdict = _bands(ch, lambda v: v <= CHATTER_LIMIT)
+    if None in ch.values():  # one window only (a record that ends by the transient)
+        verdict = "not checkable"
     ev = (f"{_tag(rec)}: chatter index max|Δ²u|/max|Δu| on the grid: whole record "
           f"{_f(ch['whole'])}, after {m['transient']:g} s {_f(ch['after_transient'])}; max|u| "
           f"{_f(m['max_abs_u'])} (after {m['transient']:g} s: "
@@ -224,6 +226,8 @@ def rmse_claim(faults: bool, claimed: float):
         m = rec["metrics"]
         vals = {"whole": m["rmse"], "after_transient": m["rmse_after_transient"]}
         verdict = _bands(vals, lambda v: at_most(v, claimed))
+        if None in vals.values():  # a record that ends by the transient: no second window
+            verdict = "not checkable"
         wins = ", ".join(f"{k} {_f(v)}" for k, v in m["rmse_windows"].items() if v is not None)
         ev = (f"{_tag(rec)}: time-weighted RMSE (trapezoid) of dist(s_i, Co{{v_k}}) over all "
               f"followers: whole record {_f(m['rmse'])}, t >= {m['transient']:g} s "

@@ -149,17 +149,14 @@ def test_simulation_claims_are_consistent_with_the_runs(quick_report):
         if cid in BAND_CLAIMS:  # judged at every band: all agree, or not checkable
             run = next(r for r in m["runs"] if r["key"] == BAND_CLAIMS[cid][0])
             got = run["metrics"][BAND_CLAIMS[cid][1]]
-            vals = [
-                float(v)
-                for v in (
-                    got.values()
-                    if isinstance(got, dict)
-                    else (got, run["metrics"]["rmse_after_transient"])
-                )
-            ]  # "inf"
+            raw = list(got.values() if isinstance(got, dict)
+                       else (got, run["metrics"]["rmse_after_transient"]))  # fmt: skip
+            vals = [float(v) for v in raw if v is not None]  # "inf"; None: an undefined window
             ok = [math.isfinite(v) and v <= claim["paper"] * (1 + TOLERANCE) + 1e-12
                   for v in vals]  # fmt: skip
             want = "holds" if all(ok) else ("not reproduced" if not any(ok) else "not checkable")
+            if None in raw:  # one window only (the quick horizon ends by the transient)
+                want = "not checkable"
             assert rep["verdict"] == want, cid
         elif isinstance(rep["measured"], int | float):
             want = (
