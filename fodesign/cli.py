@@ -88,6 +88,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     if args.json:
         check_output_file(args.json, "--json")  # before any computation
     scenario = load_scenario(args.scenario)
+    _not_an_input(args.json, "--json")
     result = run_check(scenario, sdp=not args.no_sdp)
     if args.json:
         write_json(args.json, to_json(result))
@@ -102,6 +103,13 @@ def _cmd_topology(args: argparse.Namespace) -> int:
 
     if args.json:
         check_output_file(args.json, "--json")  # before any computation
+    if args.json:  # the edge lists read (bounded, recorded) first: --json must be none of them
+        from fodesign.check.compute import read_edges_csv
+
+        for path in [args.edges, *(args.mode or ())]:
+            if path is not None:
+                read_edges_csv(path)
+        _not_an_input(args.json, "--json")
     result = run_topology(args.edges, args.leaders, sdp=not args.no_sdp, modes=args.mode or ())
     if args.json:
         write_json(args.json, to_json(result))
@@ -120,6 +128,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
     if args.json not in (None, "-"):
         check_output_file(args.json, "--json")  # before any computation
     scenario = load_scenario(args.scenario)
+    _not_an_input(args.json, "--json")
     if args.latex:  # only the LaTeX: it is meant to be pasted or piped
         for label, tex in latex_equations(scenario, faults=not args.no_faults):
             print(f"% {label}\n{tex}\n")
@@ -188,6 +197,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                            files=names)  # fmt: skip
     limit = None if args.max_memory is None else args.max_memory * 2**30
     controller = _compiled_controllers(scenario) if args.controller == "c" else args.controller
+    if not args.no_faults and args.t_end is None:  # --t-end shorter than a fault: deliberate
+        _warn_late_faults(scenario, t_end)
     try:
         traj = simulate(scenario, controller=controller, faults=not args.no_faults,
                         t_end=t_end, step=step, method=args.method, save_every=every,
@@ -234,6 +245,27 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 #: What ``fodesign codegen`` writes into --out (headers, sources, Makefile, README, manifest).
 CODEGEN_FILES = ("*.h", "*.c", "Makefile", "README.md", "*_manifest.json")
+
+
+def _warn_late_faults(scenario, t_end: float) -> None:
+    """A scenario whose fault starts at or after its own t_end: say so once (stderr, exit 0)."""
+    late = [f"followers[{i}].faults[{k}].start" for i, f in enumerate(scenario.followers)
+            for k, w in enumerate(f.faults) if w.start >= t_end]  # fmt: skip
+    if late:
+        more = f" and {len(late) - 2} more" if len(late) > 2 else ""
+        what = "this fault never acts" if len(late) == 1 else "these faults never act"
+        print(f"fodesign: warning: {', '.join(late[:2])}{more}: not before simulation.t_end "
+              f"({t_end:g} s): {what}", file=sys.stderr)  # fmt: skip
+
+
+def _not_an_input(path: str | None, option: str) -> None:
+    """Refuse an output file that is one of the inputs just read, before any computation."""
+    from fodesign.atomic import is_user_input
+    from fodesign.errors import OutputPathError
+
+    if path not in (None, "-") and is_user_input(path):
+        msg = f"expected an output file, got {str(path)!r}, a file given as input"
+        raise OutputPathError(option, f"{msg} (fodesign never overwrites its inputs)")
 
 
 def _simulate_option(exc: FodesignError, args: argparse.Namespace) -> str:

@@ -483,3 +483,40 @@ def test_simulate_names_the_option_the_user_wrote(tmp_path, capsys, extra, optio
                      capsys)  # fmt: skip
     assert_clean(res, 2, option)
     assert "simulation." not in res.err.split(":")[2] and listing(out) == []
+
+
+# ----------------------------------------------------------------------------- 3b. --json
+@pytest.mark.parametrize("cmd", ["check", "model", "topology"])
+def test_json_output_never_replaces_the_input(tmp_path, capsys, cmd):
+    from tests.hostile.test_hostile import base
+
+    if cmd == "topology":
+        src = tmp_path / "edges.csv"
+        src.write_text("source,target,weight\nL1,F1,1\nF1,F2,1\n")
+        args = ["topology", str(src), "--leaders", "L1", "--no-sdp", "--json", str(src)]
+    else:
+        src = write(tmp_path, base())
+        args = [cmd, str(src), "--json", str(src)] + (["--no-sdp"] if cmd == "check" else [])
+    before = snapshot(tmp_path)
+    res = run_inproc(args, capsys)
+    assert_clean(res, 2, "--json")
+    assert res.seconds < 10 and snapshot(tmp_path) == before
+
+
+# ----------------------------------------------------------------------------- 16. late faults
+def test_a_fault_after_t_end_is_a_warning(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    d["simulation"]["t_end"] = 0.02  # the scenario's own horizon ends before its faults
+    out = tmp_path / "o"
+    res = run_inproc(["simulate", str(write(tmp_path, d)), "--no-plots", "--out", str(out)],
+                     capsys)  # fmt: skip
+    assert_clean(res, 0)
+    warn = [ln for ln in res.err.splitlines() if "warning" in ln]
+    assert len(warn) == 1 and "followers[0].faults[0].start" in warn[0] and "never" in warn[0]
+    # a shorter --t-end is deliberate: no warning
+    res = run_inproc(["simulate", "repaired", "--t-end", "0.02", "--no-plots", "--out",
+                      str(out)], capsys)  # fmt: skip
+    assert_clean(res, 0)
+    assert "warning" not in res.err
