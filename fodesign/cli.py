@@ -58,11 +58,26 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
 
         q = integer(args.followers, "--followers", lo=1, hi=MAX_FOLLOWERS)
         seed = integer(args.seed, "--seed", lo=0)
+        _scenario_file(args.base)  # BASE: a built-in or a valid scenario file (a campaign: 2)
         sys.stdout.write(scaled_scenario(q, seed=seed, base=args.base).source)
         return EXIT_OK
+    _scenario_file(args.name)  # only a scenario: never any file named
     text, _ = scenario_text(args.name)
     sys.stdout.write(text)
     return EXIT_OK
+
+
+def _scenario_file(name: str) -> None:
+    """A built-in name, or a .yaml/.yml file that is a valid scenario (else exit 2)."""
+    from fodesign.errors import echo
+    from fodesign.scenario import list_scenarios, load_scenario
+
+    if name in list_scenarios():
+        return
+    if Path(name).suffix.lower() not in (".yaml", ".yml"):
+        raise ScenarioError("scenario", f"expected a built-in name {list_scenarios()} or a "
+                                        f".yaml/.yml scenario file, got {echo(name)}")  # fmt: skip
+    load_scenario(name)  # a valid scenario, or exit 2 naming its field
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -73,6 +88,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     if args.json:
         check_output_file(args.json, "--json")  # before any computation
     scenario = load_scenario(args.scenario)
+    _not_an_input(args.json, "--json")
     result = run_check(scenario, sdp=not args.no_sdp)
     if args.json:
         write_json(args.json, to_json(result))
@@ -87,6 +103,13 @@ def _cmd_topology(args: argparse.Namespace) -> int:
 
     if args.json:
         check_output_file(args.json, "--json")  # before any computation
+    if args.json:  # the edge lists read (bounded, recorded) first: --json must be none of them
+        from fodesign.check.compute import read_edges_csv
+
+        for path in [args.edges, *(args.mode or ())]:
+            if path is not None:
+                read_edges_csv(path)
+        _not_an_input(args.json, "--json")
     result = run_topology(args.edges, args.leaders, sdp=not args.no_sdp, modes=args.mode or ())
     if args.json:
         write_json(args.json, to_json(result))
@@ -105,6 +128,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
     if args.json not in (None, "-"):
         check_output_file(args.json, "--json")  # before any computation
     scenario = load_scenario(args.scenario)
+    _not_an_input(args.json, "--json")
     if args.latex:  # only the LaTeX: it is meant to be pasted or piped
         for label, tex in latex_equations(scenario, faults=not args.no_faults):
             print(f"% {label}\n{tex}\n")
@@ -138,7 +162,7 @@ def _compiled_controllers(scenario) -> object:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from fodesign.atomic import check_output_dir
+    from fodesign.atomic import check_output_dir, staged_directory
     from fodesign.metrics import hull_distance
     from fodesign.options import integer, positive_options
     from fodesign.report.figures import write_simulation_figures
@@ -163,16 +187,32 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     every = args.save_every or max(
         1, math.ceil(steps / 10_000), math.ceil(steps * 8 * layout_of(scenario).size / 2**28)
     )
-    out = check_output_dir(Path(args.out) if args.out else Path("out") / scenario.name, "--out")
+    # every name the run writes, checked before it runs (a folder named trajectory.npz, a link)
+    names = ["trajectory.npz"]
+    if not args.no_plots:
+        stems = [f"states_s{k + 1}" for k in range(scenario.n_state)]
+        stems += ["controls", "observer_error", "adaptive_gains"]
+        names += [f"{stem}.{ext}" for stem in stems for ext in ("png", "svg")]
+    out = check_output_dir(Path(args.out) if args.out else Path("out") / scenario.name, "--out",
+                           files=names)  # fmt: skip
     limit = None if args.max_memory is None else args.max_memory * 2**30
     controller = _compiled_controllers(scenario) if args.controller == "c" else args.controller
-    traj = simulate(scenario, controller=controller, faults=not args.no_faults,
-                    t_end=t_end, step=step, method=args.method, save_every=every,
-                    history=args.history, soe_tol=args.soe_tol, engine=args.engine,
-                    memory_limit=limit, progress=text_progress(t_end=t_end))  # fmt: skip
-    traj.save(out / "trajectory.npz")
-    if not args.no_plots:
-        write_simulation_figures(traj, out)
+    if not args.no_faults and args.t_end is None:  # --t-end shorter than a fault: deliberate
+        _warn_late_faults(scenario, t_end)
+    try:
+        traj = simulate(scenario, controller=controller, faults=not args.no_faults,
+                        t_end=t_end, step=step, method=args.method, save_every=every,
+                        history=args.history, soe_tol=args.soe_tol, engine=args.engine,
+                        memory_limit=limit, progress=text_progress(t_end=t_end))  # fmt: skip
+    except FodesignError as exc:  # name the option the user wrote, not the keyword
+        field = _simulate_option(exc, args)
+        if field == exc.field:
+            raise
+        raise type(exc)(field, exc.message) from None
+    with staged_directory(out) as stage:  # moved into --out only once every file is made
+        traj.save(stage / "trajectory.npz")
+        if not args.no_plots:
+            write_simulation_figures(traj, stage)
 
     lay = traj.layout
     final = hull_distance(traj.followers[-1], traj.leaders[-1])
@@ -203,6 +243,45 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: What ``fodesign codegen`` writes into --out (headers, sources, Makefile, README, manifest).
+CODEGEN_FILES = ("*.h", "*.c", "Makefile", "README.md", "*_manifest.json")
+
+
+def _warn_late_faults(scenario, t_end: float) -> None:
+    """A scenario whose fault starts at or after its own t_end: say so once (stderr, exit 0)."""
+    late = [f"followers[{i}].faults[{k}].start" for i, f in enumerate(scenario.followers)
+            for k, w in enumerate(f.faults) if w.start >= t_end]  # fmt: skip
+    if late:
+        more = f" and {len(late) - 2} more" if len(late) > 2 else ""
+        what = "this fault never acts" if len(late) == 1 else "these faults never act"
+        print(f"fodesign: warning: {', '.join(late[:2])}{more}: not before simulation.t_end "
+              f"({t_end:g} s): {what}", file=sys.stderr)  # fmt: skip
+
+
+def _not_an_input(path: str | None, option: str) -> None:
+    """Refuse an output file that is one of the inputs just read, before any computation."""
+    from fodesign.atomic import is_user_input
+    from fodesign.errors import OutputPathError
+
+    if path not in (None, "-") and is_user_input(path):
+        msg = f"expected an output file, got {str(path)!r}, a file given as input"
+        raise OutputPathError(option, f"{msg} (fodesign never overwrites its inputs)")
+
+
+def _simulate_option(exc: FodesignError, args: argparse.Namespace) -> str:
+    """The command-line option behind a field of :func:`fodesign.simulate` (issue 25)."""
+    from fodesign.errors import ResourceError
+
+    if isinstance(exc, ResourceError) and args.max_memory is not None:
+        return "--max-memory"  # the estimate is over the limit the user set
+    given = {"t_end": args.t_end, "step": args.step, "soe_tol": args.soe_tol,
+             "method": args.method, "history": args.history}  # fmt: skip
+    key = exc.field.removeprefix("simulation.")
+    if key in given and (given[key] is not None or exc.field == key):
+        return "--" + key.replace("_", "-")
+    return {"save_every": "--save-every", "engine": "--engine"}.get(exc.field, exc.field)
+
+
 def _cmd_codegen(args: argparse.Namespace) -> int:
     from codegen.embedded import DEFAULT_HORIZON, DEFAULT_TOL, write_embedded
     from fodesign.atomic import check_output_dir
@@ -211,9 +290,10 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     # every option, then the output path, before anything is generated (issue 10)
     _require_positive(("--dt", args.dt), ("--horizon", args.horizon), ("--tol", args.tol))
     if args.out:
-        check_output_dir(args.out, "--out")
+        check_output_dir(args.out, "--out", files=CODEGEN_FILES)
     scenario = load_scenario(args.scenario)
-    out = check_output_dir(args.out or Path("out") / scenario.name / "embedded", "--out")
+    out = check_output_dir(args.out or Path("out") / scenario.name / "embedded", "--out",
+                           files=CODEGEN_FILES)  # fmt: skip
     horizon = DEFAULT_HORIZON if args.horizon is None else args.horizon
     tol = DEFAULT_TOL if args.tol is None else args.tol
     try:  # validates and sizes everything first, then writes through a staging directory
@@ -222,6 +302,10 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     except FodesignError as exc:  # name the command-line option, not the keyword
         opt = {"dt_min": "--dt", "horizon": "--horizon", "tol": "--tol", "out": "--out",
                "fmu": "--fmu"}  # fmt: skip
+        if exc.field == "max_ctx_bytes":  # no option is beyond its default: the network is big
+            msg = exc.message.replace(" (max_ctx_bytes)", "")
+            raise type(exc)("scenario", f"{msg}; a larger --dt, a shorter --horizon or a larger "
+                                        "--tol makes it smaller") from None  # fmt: skip
         raise type(exc)(opt.get(exc.field, exc.field), exc.message) from None
     print(
         f"{scenario.name}: {len(pkg.followers)} embedded controllers in {out} "
@@ -250,7 +334,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     # validate the campaign and the folder before any cluster starts
     campaign = load_campaign(args.campaign)
     df = run(campaign, out=args.out, scheduler=args.scheduler, workers=args.workers,
-             max_cases=args.max_cases, progress=not args.quiet)  # fmt: skip
+             max_cases=args.max_cases, progress=not args.quiet,
+             worker_timeout=args.worker_timeout)  # fmt: skip
     counts = df["status"].value_counts().to_dict() if len(df) else {}
     print(f"sweep {campaign.name}: {len(df)} cases (" + ", ".join(
         f"{counts.get(s, 0)} {s}" for s in ("ok", "blowup", "error"))
@@ -289,8 +374,12 @@ def _add_scenario(sub) -> None:
         dest="action", required=True, parser_class=_Parser, help="list, or show NAME"
     )
     sa.add_parser("list", help="built-in scenarios and follower dynamics types")
-    sa.add_parser("show", help="print a built-in scenario as YAML").add_argument(
-        "name", help="built-in scenario name (see: fodesign scenario list)"
+    sa.add_parser(
+        "show", help="print a built-in scenario (or a scenario file) as YAML"
+    ).add_argument(
+        "name",
+        help="built-in scenario name (see: fodesign scenario list) or a valid "
+        ".yaml/.yml scenario file",
     )
     sc = sa.add_parser("scale", help="print a synthetic scenario with Q followers as YAML",
                        description="Cycle the follower models of BASE over Q followers with a "
@@ -492,11 +581,14 @@ def _add_sweep(sub) -> None:
     w.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler, e.g. tcp://host:8786 (default: a "
                         "LocalCluster)")  # fmt: skip
+    w.add_argument("--worker-timeout", type=float, default=60.0, metavar="SECONDS",
+                   help="with --scheduler: wait this long for its first worker, then exit 2 "
+                        "(default 60)")  # fmt: skip
     w.add_argument(
         "--workers",
         type=int,
         metavar="N",
-        help="LocalCluster worker processes, one thread each (default: cores)",
+        help="LocalCluster processes, one thread each (default: cores; at most 4 x cores)",
     )
     w.add_argument("--max-cases", type=int, metavar="N", help="only the first N cases")
     w.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
@@ -534,6 +626,21 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: Longest field and message printed (a 400 KB key must not reach the terminal whole).
+MAX_FIELD, MAX_MESSAGE = 100, 280
+
+
+def _one_line(exc: FodesignError) -> str:
+    """``field: message`` on one line, each part capped (the rest summarised by its length)."""
+
+    def cap(text: str, limit: int) -> str:
+        text = " ".join(str(text).split())  # one line, whatever the input held
+        return text if len(text) <= limit else f"{text[: limit - 30]}... ({len(text)} characters)"
+
+    message = cap(exc.message, MAX_MESSAGE)
+    return f"{cap(exc.field, MAX_FIELD)}: {message}" if exc.field else message
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``fodesign`` console script; returns the exit code.
 
@@ -547,7 +654,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return COMMANDS[args.command](args)
     except FodesignError as exc:
         kind = "blow-up" if isinstance(exc, BlowUpError) else "error"
-        print(f"fodesign: {kind}: {exc}", file=sys.stderr)
+        print(f"fodesign: {kind}: {_one_line(exc)}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("fodesign: interrupted", file=sys.stderr)

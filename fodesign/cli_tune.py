@@ -117,7 +117,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if args.optimiser_seed is not None:
         integer(args.optimiser_seed, "--optimiser-seed", lo=0)
     if args.workers is not None:
-        integer(args.workers, "--workers", lo=1)
+        from fodesign.sweep.runner import check_workers
+
+        check_workers(args.workers, args.scheduler)
     horizon = positive(HORIZON if args.horizon is None else args.horizon, "--horizon")
     step = positive(STEP if args.step is None else args.step, "--step")
     draws_campaign(args.scenario, controller=ctrl, t_end=horizon, step=step)  # exit 2 early
