@@ -86,7 +86,7 @@ vary:
   followers.0.faults.0.effectiveness: {uniform: [0.3, 1.0]}
 grid:
   controller.gamma[3-8]: [20, 100]
-summary: {metric: rmse_after_transient, worst: 3}
+summary: {metric: rmse, worst: 3}  # 2 s end before the 5 s transient: after it is undefined
 """)
 
 # %% [markdown]
@@ -128,18 +128,16 @@ assert len(df) == 8  # 4 draws x 2 grid cells
 
 # %%
 grid_col = [c for c in df.columns if "gamma" in c][0]
-table = df.groupby(grid_col)[["rmse_after_transient", "final_error", "max_abs_u"]].agg(
-    ["median", "max"]
-)
+# a 2 s run ends before the 5 s transient, so the after-transient metrics are undefined (NaN)
+assert df["rmse_after_transient"].isna().all()
+table = df.groupby(grid_col)[["rmse", "final_error", "max_abs_u"]].agg(["median", "max"])
 table  # noqa: B018 (the cell's value is shown)
 
 # %%
 assert df["status"].eq("ok").all()
 print(
     "worst case:",
-    df.loc[
-        df["rmse_after_transient"].idxmax(), ["case", grid_col, "rmse_after_transient"]
-    ].to_dict(),
+    df.loc[df["rmse"].idxmax(), ["case", grid_col, "rmse"]].to_dict(),
 )
 
 # %% [markdown]

@@ -150,6 +150,12 @@ class CheckResult:
     #: Modes and the common P of a switching topology (None for a fixed graph).
     switching: SwitchingPart | None = None
 
+    def __repr__(self) -> str:
+        v = self.verdict
+        head = "conditions hold" if v.ok else f"{len(v.failures)} failing"
+        return (f"CheckResult({self.scenario_name!r}: {head}, {len(v.warnings)} warnings, "
+                f"{len(v.not_computable)} not computable)")  # fmt: skip
+
     def follower(self, name: str) -> FollowerAudit:
         """The audit of follower ``name`` (KeyError if there is none)."""
         for f in self.followers:

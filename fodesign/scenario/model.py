@@ -279,6 +279,12 @@ class Scenario:
     #: section 5.2, :mod:`fodesign.scenario.baselines`).
     baselines: BaselinesSpec = field(default_factory=BaselinesSpec)
 
+    def __repr__(self) -> str:
+        # a notebook cell shows this: name and sizes, not every array and expression
+        return (f"Scenario({self.name!r}: {self.n_followers} followers, {self.n_leaders} "
+                f"leaders, n = {self.n_state}, {len(self.edges)} edges, {self.fuzzy.n_rules} "
+                f"rules, sha256 {self.hash[:12]})")  # fmt: skip
+
     @property
     def modes(self) -> tuple[TopologyMode, ...]:
         """The topology's modes; a fixed-graph scenario has one, ``"fixed"``, with ``edges``."""

@@ -118,6 +118,14 @@ class Trajectory:
     scenario: Scenario | None = field(default=None, repr=False)
     state_names: tuple[str, ...] = ()
 
+    def __repr__(self) -> str:
+        # a notebook cell shows this: what ran and how it ended, not the arrays
+        end = "completed" if self.blowup is None else f"blew up at t = {self.blowup.t:g}"
+        return (
+            f"Trajectory({self.controller!r}: {len(self.t)} rows x {self.y.shape[1]} "
+            f"states, t in [0, {float(self.t[-1]):g}], {end}, solver {self.wall_time:.3g} s)"
+        )
+
     # -- views ---------------------------------------------------------------------------------
     @property
     def proposed(self) -> bool:

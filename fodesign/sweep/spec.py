@@ -99,6 +99,12 @@ class Campaign:
     history: str = "soe"
     engine: str = "auto"
 
+    def __repr__(self) -> str:
+        return (f"Campaign({self.name!r} on {self.base!r}: {self.n_cases} cases = {self.cases} "
+                f"draws x {self.n_cells} grid cells, {len(self.vary)} varied paths, T = "
+                f"{self.t_end:g} s, h = {self.step:g}, {self.controller}, {self.history}/"
+                f"{self.engine})")  # fmt: skip
+
     @property
     def n_cells(self) -> int:
         """Grid cells (1 without a grid)."""

@@ -290,7 +290,7 @@ def test_unsupported_scheduler_protocols_are_refused(tmp_path, capsys, address):
     "cmd",
     [
         ["sweep", "{camp}", "--out", "{out}", "-q"],
-        ["tune", "repaired", "--controller", "pid", "--budget", "2", "--out", "{out}/t.json"],
+        ["tune", "repaired", "--controller", "pid", "--budget", "3", "--out", "{out}/t.json"],
         ["report", "repaired", "--quick", "--out", "{out}"],
     ],
     ids=["sweep", "tune", "report"],
