@@ -188,23 +188,35 @@ def load(fns: RhsFunctions, *, cc: str | None = None) -> Loaded:
     fodesign.errors.OutputPathError
         The cache directory cannot be written (names ``FODESIGN_CACHE_DIR``).
     """
-    cmd = find_compiler(cc)
-    key = _key(fns, cmd)
+    key = _key(fns, find_compiler(cc))
+
+    def build(tmp: Path, target: Path) -> None:
+        src, defs = _generate(fns, tmp, key)
+        compile_library([src, DRIVER], target, cc=cc, cflags=(*CFLAGS, *defs))
+
+    lib, built = _cached_library(key, "libfdeloop.so", build)
+    return Loaded(lib=lib, params=fns.params, key=key, built=built)
+
+
+def _cached_library(key: str, name: str, build: Callable[[Path, Path], None]):
+    """``(library, built)``: the library ``name`` of ``key`` from this process, else from the
+    cache, else ``build(tmp, target)`` (sources generated in a temporary directory beside
+    ``target``; :func:`~fodesign.compiler.compile_library` renames the result into place, so
+    concurrent builds of one key both end with a valid library)."""
     built = False
     with _LOCK:
         lib = _LOADED.get(key)
         if lib is None:
-            target = writable_cache() / "fde" / key / "libfdeloop.so"
+            target = writable_cache() / "fde" / key / name
             if not target.is_file():
                 target.parent.mkdir(parents=True, exist_ok=True)
                 with tempfile.TemporaryDirectory(dir=target.parent, prefix=".gen.") as tmp:
-                    src, defs = _generate(fns, Path(tmp), key)
-                    compile_library([src, DRIVER], target, cc=cc, cflags=(*CFLAGS, *defs))
+                    build(Path(tmp), target)
                 built = True
             lib = ctypes.CDLL(str(target))
             _LOADED[key] = lib
         LOAD_STATS["compiled" if built else "cache_hits"] += 1
-    return Loaded(lib=lib, params=fns.params, key=key, built=built)
+    return lib, built
 
 
 #: The row evaluator (``fde_rows``) of :func:`row_function`.
@@ -234,31 +246,21 @@ def row_function(fn: Any, params: Any, *, cc: str | None = None) -> Callable:
                  H.serialize()):  # fmt: skip
         h.update(part.encode())
     key = h.hexdigest()[:20]
-    with _LOCK:
-        lib = _LOADED.get(key)
-        if lib is None:
-            target = writable_cache() / "fde" / key / "libfderows.so"
-            if not target.is_file():
-                target.parent.mkdir(parents=True, exist_ok=True)
-                with tempfile.TemporaryDirectory(dir=target.parent, prefix=".gen.") as tmp:
-                    name = f"fde{key[:12]}_h"
-                    cg = ca.CodeGenerator("rows_fn", {"casadi_real": "double",
-                                                      "casadi_int": "long long",
-                                                      "prefix": f"fde{key[:12]}_cg"})  # fmt: skip
-                    ins = H.mx_in()
-                    cg.add(ca.Function(name, ins, H.call(ins)))
-                    cg.generate(str(tmp) + os.sep)
-                    compile_library([Path(tmp) / "rows_fn.c", ROWS_DRIVER], target, cc=cc,
-                                    cflags=(*CFLAGS, f"-DFDE_H={name}",
-                                            f"-DFDE_H_WORK={name}_work"))  # fmt: skip
-                LOAD_STATS["compiled"] += 1
-            else:
-                LOAD_STATS["cache_hits"] += 1
-            lib = ctypes.CDLL(str(target))
-            lib.fde_rows.restype = ctypes.c_int
-            vp, ll = ctypes.c_void_p, ctypes.c_longlong
-            lib.fde_rows.argtypes = [vp, vp, ll, ll, vp, vp, ll, ctypes.POINTER(ll)]
-            _LOADED[key] = lib
+
+    def build(tmp: Path, target: Path) -> None:
+        name = f"fde{key[:12]}_h"
+        cg = ca.CodeGenerator("rows_fn", {"casadi_real": "double", "casadi_int": "long long",
+                                          "prefix": f"fde{key[:12]}_cg"})  # fmt: skip
+        ins = H.mx_in()
+        cg.add(ca.Function(name, ins, H.call(ins)))
+        cg.generate(str(tmp) + os.sep)
+        defs = (f"-DFDE_H={name}", f"-DFDE_H_WORK={name}_work")
+        compile_library([tmp / "rows_fn.c", ROWS_DRIVER], target, cc=cc, cflags=(*CFLAGS, *defs))
+
+    lib, _ = _cached_library(key, "libfderows.so", build)
+    vp, ll = ctypes.c_void_p, ctypes.c_longlong
+    lib.fde_rows.restype = ctypes.c_int
+    lib.fde_rows.argtypes = [vp, vp, ll, ll, vp, vp, ll, ctypes.POINTER(ll)]
     keep_p = params if params.size else np.zeros(1)
 
     def rows(t_rows: np.ndarray, Y: np.ndarray) -> np.ndarray:
