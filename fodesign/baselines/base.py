@@ -19,7 +19,6 @@ open plant model ``rhs_plant``; its state is ``[plants, leaders, x_1 .. x_Q]``.
 from __future__ import annotations
 
 import hashlib
-import threading
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -31,10 +30,9 @@ import numpy as np
 from fodesign.graph import hull_weights
 from fodesign.scenario.model import Scenario
 from fodesign.symbolic.network import (
-    BUILD_STATS,
-    FORMULATION_CACHE_SIZE,
     Layout,
     bind_parameters,
+    cached_build,
     formulation,
 )
 
@@ -188,7 +186,6 @@ class BaselineModel:
 
 
 _CACHE: OrderedDict[str, BaselineFormulation] = OrderedDict()
-_LOCK = threading.Lock()
 _LAW_DIGESTS: dict[int, tuple[ca.Function, str]] = {}
 
 
@@ -226,18 +223,9 @@ def baseline_network(
     theta = np.asarray(baseline.theta if baseline.parametric is not None else (), dtype=float)
     # the network key holds the edges, hence the reference weights xi
     key = hashlib.sha256(repr((net.key, baseline.n_states, _law_digest(law))).encode()).hexdigest()
-    with _LOCK:
-        form = _CACHE.get(key)
-        if form is not None:
-            _CACHE.move_to_end(key)
-            BUILD_STATS["reused"] += 1
-    if form is None:
-        form = _build(scenario, net, law, baseline.n_states, theta.size, key)
-        with _LOCK:
-            _CACHE[key] = form
-            while len(_CACHE) > FORMULATION_CACHE_SIZE:
-                _CACHE.popitem(last=False)
-            BUILD_STATS["built"] += 1
+    form = cached_build(
+        _CACHE, key, lambda: _build(scenario, net, law, baseline.n_states, theta.size, key)
+    )
     model = net.bind(scenario)
     lay = form.layout
     q, r, n = lay.n_followers, lay.n_leaders, lay.n_state

@@ -429,17 +429,27 @@ def formulation(scenario: Scenario, *, faults: bool = True, expand: bool = False
     """The :class:`Formulation` of ``scenario``'s structure, from this process's cache or
     built (:func:`build_formulation`)."""
     key = formulation_key(scenario, faults=faults, extra=("network", bool(expand)))
+    return cached_build(
+        _FORMULATIONS,
+        key,
+        lambda: build_formulation(scenario, faults=faults, expand=expand, key=key),
+    )
+
+
+def cached_build(cache: OrderedDict, key: str, build):
+    """``cache[key]``, else ``build()`` stored there (an LRU of :data:`FORMULATION_CACHE_SIZE`);
+    counted in :data:`BUILD_STATS`. The build runs outside the lock."""
     with _LOCK:
-        hit = _FORMULATIONS.get(key)
+        hit = cache.get(key)
         if hit is not None:
-            _FORMULATIONS.move_to_end(key)
+            cache.move_to_end(key)
             BUILD_STATS["reused"] += 1
             return hit
-    built = build_formulation(scenario, faults=faults, expand=expand, key=key)
+    built = build()
     with _LOCK:
-        _FORMULATIONS[key] = built
-        while len(_FORMULATIONS) > FORMULATION_CACHE_SIZE:
-            _FORMULATIONS.popitem(last=False)
+        cache[key] = built
+        while len(cache) > FORMULATION_CACHE_SIZE:
+            cache.popitem(last=False)
         BUILD_STATS["built"] += 1
     return built
 
