@@ -26,6 +26,7 @@ from fodesign.errors import ScenarioError, choices, echo
 from fodesign.fde import HISTORIES, METHODS, WINDOW_POLICIES  # the solver's names, once there
 from fodesign.fde.soe import TOL_MAX as SOE_TOL_MAX  # the soe_tol range of fde.solve
 from fodesign.fde.soe import TOL_MIN as SOE_TOL_MIN
+from fodesign.options import integer
 from fodesign.scenario import fields
 from fodesign.scenario.baselines import parse_baselines
 from fodesign.scenario.expr import (
@@ -122,16 +123,30 @@ def _faults(raw: object, field: str, n: int, params: dict) -> tuple[FaultWindow,
             d.get("effectiveness", 1.0), f"{f}.effectiveness", lo=0.0, lo_open=True, hi=1.0
         )
         bias_raw = d.get("bias", 0)
-        symbols = {"t": t}
-        if isinstance(bias_raw, Sequence) and not isinstance(bias_raw, str):
-            bias = parse_vector(
-                bias_raw, field=f"{f}.bias", n=n, symbols=symbols, parameters=params
-            )
+        options: tuple[tuple, ...] = ()
+        pick = 0
+        if isinstance(bias_raw, Mapping):
+            b = keys(bias_raw, f"{f}.bias", {"one_of", "pick"}, {"one_of", "pick"})
+            raw_options = fields.sequence(b["one_of"], f"{f}.bias.one_of", "biases")
+            if not raw_options:
+                raise ScenarioError(f"{f}.bias.one_of", "expected at least one bias, got none")
+            options = tuple(_bias(o, f"{f}.bias.one_of[{j}]", n, params)
+                            for j, o in enumerate(raw_options))  # fmt: skip
+            pick = integer(b["pick"], f"{f}.bias.pick", lo=0, hi=len(options) - 1)
+            bias = options[pick]
         else:
-            b = parse_expression(bias_raw, field=f"{f}.bias", symbols=symbols, parameters=params)
-            bias = (b,) * n
-        out.append(FaultWindow(start=start, end=end, effectiveness=eff, bias=bias))
+            bias = _bias(bias_raw, f"{f}.bias", n, params)
+        out.append(FaultWindow(start=start, end=end, effectiveness=eff, bias=bias,
+                               options=options, pick=pick))  # fmt: skip
     return tuple(out)
+
+
+def _bias(raw: object, field: str, n: int, params: dict) -> tuple:
+    """A bias of (4): one number or expression of ``t`` for every component, or a vector."""
+    symbols = {"t": t}
+    if isinstance(raw, Sequence) and not isinstance(raw, str):
+        return parse_vector(raw, field=field, n=n, symbols=symbols, parameters=params)
+    return (parse_expression(raw, field=field, symbols=symbols, parameters=params),) * n
 
 
 #: Keys of a follower whatever its plant; the plant's own keys sit under ``dynamics`` or, for

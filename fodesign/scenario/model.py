@@ -32,12 +32,26 @@ class FaultWindow:
     """Actuator fault active on ``start <= t <= end``: ``u^F = effectiveness*u + bias(t)``.
 
     Several active windows compose: effectiveness factors multiply, biases add.
+
+    ``options`` (empty unless the file wrote ``bias: {one_of: [...], pick: k}``): biases of
+    possibly different forms of which ``bias`` is the ``pick``-th. The options are structure
+    and ``pick`` a number, so cases that pick different forms share one formulation
+    (:mod:`fodesign.symbolic.parameters`).
     """
 
     start: float
     end: float
     effectiveness: float
     bias: tuple[sp.Expr, ...]
+    options: tuple[tuple[sp.Expr, ...], ...] = ()
+    pick: int = 0
+
+    def __post_init__(self) -> None:
+        if self.options and not (
+            0 <= self.pick < len(self.options) and self.options[self.pick] == self.bias
+        ):
+            raise ValueError(f"pick: expected the index of bias among the {len(self.options)} "
+                             f"options, got {self.pick}")  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)

@@ -98,14 +98,31 @@ def case_at(campaign: Campaign, index: int, *, base: dict | None = None) -> Case
         size = leaf_size(get_at(base, leaves[0]))
         if dist.shared:
             value = _sample(dist, size, rng)
-            sets.extend((leaf, copy.deepcopy(value)) for leaf in leaves)
+            sets.extend((leaf, _as_set(leaf, dist, copy.deepcopy(value))) for leaf in leaves)
             table_columns(path, value, size, params)
             continue
         for leaf in leaves:
             value = _sample(dist, size, rng)
-            sets.append((leaf, value))
+            sets.append((leaf, _as_set(leaf, dist, value)))
             table_columns(_label(leaf), value, size, params)
     return Case(index=index, draw=draw, cell=cell, assignments=tuple(sets), parameters=params)
+
+
+def _is_number(x: object) -> bool:
+    if isinstance(x, list | tuple):
+        return all(map(_is_number, x))
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def _as_set(leaf: tuple, dist: Distribution, value: object) -> object:
+    """What a case writes at ``leaf``: the drawn value, except a fault bias drawn from a
+    ``choice`` of forms (an expression among them), written ``{one_of: forms, pick: k}`` so
+    every case keeps one formulation (:mod:`fodesign.symbolic.parameters`) and the picked
+    form is a number of ``p``; the table keeps the drawn value."""
+    bias = len(leaf) >= 3 and leaf[-1] == "bias" and leaf[-3] == "faults"
+    if dist.kind != "choice" or not bias or all(map(_is_number, dist.args)):
+        return value
+    return {"one_of": copy.deepcopy(list(dist.args)), "pick": dist.args.index(value)}
 
 
 def apply(base: dict, assignments: Sequence[tuple[tuple, object]]) -> dict:

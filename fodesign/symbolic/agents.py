@@ -52,15 +52,26 @@ def fault_expression(faults: tuple[FaultWindow, ...], tt, u, theta=None):
         if theta is not None or np.isfinite(w.end):
             active = ca.logic_and(active, tt <= end)  # an end of inf stays inf in p
         eff = eff * ca.if_else(active, effectiveness, 1.0)
-        for k in range(n):
-            b = w.bias[k]
-            if theta is not None and sp.sympify(b).is_Number:
-                bias[k] = bias[k] + ca.if_else(active, theta[pos], 0.0)
-                pos += 1
-            elif b != 0:
-                # if_else, not active*b: a bias that is not finite outside its window stays masked
-                bias[k] = bias[k] + ca.if_else(active, to_casadi(b, {t: tt}), 0.0)
+        if theta is None or not w.options:
+            pos = _add_bias(bias, w.bias, active, tt, theta, pos)
+            continue
+        # one_of: each form masked by its own pick, so the sum is the picked form exactly
+        pick, pos = theta[pos], pos + 1
+        for j, option in enumerate(w.options):
+            pos = _add_bias(bias, option, ca.logic_and(active, pick == j), tt, theta, pos)
     return eff * u + ca.vertcat(*bias)
+
+
+def _add_bias(bias: list, form: tuple, active, tt, theta, pos: int) -> int:
+    """Add ``form`` on ``active`` to ``bias``; its numbers from ``theta[pos:]`` when given."""
+    for k, b in enumerate(form):
+        if theta is not None and sp.sympify(b).is_Number:
+            bias[k] = bias[k] + ca.if_else(active, theta[pos], 0.0)
+            pos += 1
+        elif b != 0:
+            # if_else, not active*b: a bias that is not finite outside its window stays masked
+            bias[k] = bias[k] + ca.if_else(active, to_casadi(b, {t: tt}), 0.0)
+    return pos
 
 
 def plant_expression(follower: Follower, tt, s, s_delayed, z, u, *, faults: bool = True,

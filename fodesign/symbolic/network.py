@@ -74,6 +74,7 @@ from fodesign.symbolic.layout import ADAPTIVE_VARIABLES, Layout, layout_of
 from fodesign.symbolic.parameters import (
     CONTROLLER_CONSTANTS,
     ParameterLayout,
+    bias_options,
     formulation_key,
     numeric_bias,
     parameter_layout,
@@ -254,7 +255,11 @@ def _follower_key(f: Follower, faults: bool) -> tuple:
     ``p``). Followers with equal keys share one mapped Function."""
     if not faults:
         return (f.plant.key(), f.n_state, False)
-    biases = tuple(tuple(None if numeric_bias(b) else b for b in w.bias) for w in f.faults)
+
+    def form(w):
+        return tuple(tuple(None if numeric_bias(b) else b for b in o) for o in bias_options(w))
+
+    biases = tuple((bool(w.options), form(w)) for w in f.faults)
     return (f.plant.key(), f.n_state, True, value_key(biases))
 
 

@@ -12,15 +12,19 @@ block                                  entries (in this order)
 controller constants                   ``sign_k``, ``leakage``, ``projection_bound``,
                                        ``projection_tolerance`` of (9), (15)-(17)
 gains, per follower ``i``              ``gamma[i][0..7]`` (gamma1..gamma8 of (15))
-faults, per follower and window ``w``  ``start``, ``end``, ``effectiveness`` and every
-(only when faults are applied)         bias component that is a number (4)
+faults, per follower and window ``w``  ``start``, ``end``, ``effectiveness``, then
+(only when faults are applied)         ``pick`` if the bias is ``one_of`` several forms,
+                                       then every bias component that is a number (4),
+                                       option by option
 =====================================  ==============================================
 
 Initial states (plants, leaders, observers, adaptive laws) and the fractional orders are not
 in ``p``: the solver takes them at run time (``y0``, ``alpha``). The baselines add their own
 gains (:attr:`fodesign.baselines.Baseline.theta`). A number inside an expression of ``t``
 (``0.2*cos(2.5*t)``, an uncertainty amplitude) and the plant's matrix ``A`` are structure:
-changing them builds a new formulation.
+changing them builds a new formulation. A bias written ``{one_of: [0.2, "cos(2.5*t)"], pick:
+k}`` puts every option's form in the structure and ``k`` in ``p``, so cases that pick
+different forms (a campaign's ``choice`` of biases) share one formulation.
 
 :func:`formulation_key` hashes the structure only (the scenario with every number above, the
 initial states, orders, horizon and names of the run blanked), so two scenarios that differ in
@@ -42,14 +46,20 @@ import sympy as sp
 from fodesign.scenario.model import FaultWindow, Follower, Scenario
 from fodesign.scenario.plants import value_key
 
-__all__ = ["CONTROLLER_CONSTANTS", "ParameterLayout", "formulation_key", "parameter_layout"]
+__all__ = [
+    "CONTROLLER_CONSTANTS",
+    "ParameterLayout",
+    "bias_options",
+    "formulation_key",
+    "parameter_layout",
+]
 
 #: The scenario-wide controller constants of ``p``, in order (``controller.<name>``).
 CONTROLLER_CONSTANTS = ("sign_k", "leakage", "projection_bound", "projection_tolerance")
 #: Entries of ``p`` per fault window before its numeric bias components.
 FAULT_FIELDS = ("start", "end", "effectiveness")
 #: Bump when what the builders read from ``p`` changes (part of every key).
-PARAMETERS_VERSION = 1
+PARAMETERS_VERSION = 2
 #: Stands for a number of ``p`` in the structure that :func:`formulation_key` hashes.
 _NUMBER = sp.Symbol("_p_number")
 
@@ -72,14 +82,18 @@ class ParameterLayout:
         The ``Q x 8`` gains, follower-major.
     faults : tuple of tuple of int
         Per follower, the indices of its fault entries (empty without faults).
-    bias_numeric : tuple of tuple of tuple of bool
-        Per follower and window, which bias components are numbers (in ``p``).
+    bias_numeric : tuple of tuple of tuple of tuple of bool
+        Per follower, window and bias option (one unless ``one_of``), which bias components
+        are numbers (in ``p``).
+    picks : tuple of tuple of bool
+        Per follower and window, whether its bias is ``one_of`` options (``pick`` in ``p``).
     """
 
     names: tuple[str, ...]
     gamma: slice
     faults: tuple[tuple[int, ...], ...]
-    bias_numeric: tuple[tuple[tuple[bool, ...], ...], ...]
+    bias_numeric: tuple[tuple[tuple[tuple[bool, ...], ...], ...], ...]
+    picks: tuple[tuple[bool, ...], ...]
 
     @property
     def size(self) -> int:
@@ -93,9 +107,13 @@ class ParameterLayout:
         for i, f in enumerate(scenario.followers):
             if not self.faults[i]:
                 continue
-            for w, num in zip(f.faults, self.bias_numeric[i], strict=True):
+            for w, masks, pick in zip(f.faults, self.bias_numeric[i], self.picks[i],
+                                      strict=True):  # fmt: skip
                 out.extend([float(w.start), float(w.end), float(w.effectiveness)])
-                out.extend(float(b) for b, isnum in zip(w.bias, num, strict=True) if isnum)
+                if pick:
+                    out.append(float(w.pick))
+                for opt, num in zip(bias_options(w), masks, strict=True):
+                    out.extend(float(b) for b, isnum in zip(opt, num, strict=True) if isnum)
         p = np.array(out, dtype=float)
         if p.shape != (self.size,):
             raise ValueError(f"p: expected {self.size} numbers for this formulation, got "
@@ -111,26 +129,39 @@ def parameter_layout(scenario: Scenario, *, faults: bool) -> ParameterLayout:
     g0 = len(names)
     names += [f"controller.gamma[{i}][{k}]" for i in range(q) for k in range(8)]
     fault_idx: list[tuple[int, ...]] = []
-    numeric: list[tuple[tuple[bool, ...], ...]] = []
+    numeric: list[tuple[tuple[tuple[bool, ...], ...], ...]] = []
+    picks: list[tuple[bool, ...]] = []
     for i, f in enumerate(scenario.followers):
         idx: list[int] = []
-        nums: list[tuple[bool, ...]] = []
+        nums: list[tuple[tuple[bool, ...], ...]] = []
         for w, win in enumerate(f.faults if faults else ()):
             base = f"followers[{i}].faults[{w}]"
-            num = tuple(numeric_bias(b) for b in win.bias)
             entries = [f"{base}.{k}" for k in FAULT_FIELDS]
-            entries += [f"{base}.bias[{k}]" for k, isnum in enumerate(num) if isnum]
+            if win.options:
+                entries.append(f"{base}.bias.pick")
+            masks = tuple(tuple(numeric_bias(b) for b in opt) for opt in bias_options(win))
+            for j, num in enumerate(masks):
+                at = f"{base}.bias.one_of[{j}]" if win.options else f"{base}.bias"
+                entries += [f"{at}[{k}]" for k, isnum in enumerate(num) if isnum]
             idx.extend(range(len(names), len(names) + len(entries)))
             names += entries
-            nums.append(num)
+            nums.append(masks)
         fault_idx.append(tuple(idx))
         numeric.append(tuple(nums))
-    return ParameterLayout(tuple(names), slice(g0, g0 + 8 * q), tuple(fault_idx), tuple(numeric))
+        picks.append(tuple(bool(w.options) for w in (f.faults if faults else ())))
+    return ParameterLayout(tuple(names), slice(g0, g0 + 8 * q), tuple(fault_idx), tuple(numeric),
+                           tuple(picks))  # fmt: skip
+
+
+def bias_options(w: FaultWindow) -> tuple[tuple[sp.Expr, ...], ...]:
+    """The bias forms a window's formulation holds: its ``one_of`` options, else its bias."""
+    return w.options or (w.bias,)
 
 
 def _blank_window(w: FaultWindow) -> FaultWindow:
-    bias = tuple(_NUMBER if numeric_bias(b) else b for b in w.bias)
-    return FaultWindow(start=0.0, end=0.0, effectiveness=0.0, bias=bias)
+    opts = tuple(tuple(_NUMBER if numeric_bias(b) else b for b in o) for o in bias_options(w))
+    return FaultWindow(start=0.0, end=0.0, effectiveness=0.0, bias=opts[0],
+                       options=opts if w.options else (), pick=0)  # fmt: skip
 
 
 def _blank_follower(f: Follower, faults: bool) -> Follower:

@@ -48,7 +48,11 @@ def test_draws_follow_their_distributions(tiny):
         assert s0 == [c.parameters[f"followers.{i}.initial.{k}"] for k in range(3)]
         fault = get_at(data, ("followers", i, "faults", 0))
         assert 0.05 <= fault["start"] <= 0.1 and 0.15 <= fault["end"] <= 0.2
-        assert fault["bias"] in (0.2, "cos(2.5*t)")
+        # a choice of forms is written as its options and a pick (one formulation for all
+        # cases); the table keeps the form drawn
+        forms = [0.2, "cos(2.5*t)"]
+        assert fault["bias"] == {"one_of": forms, "pick": fault["bias"]["pick"]}
+        assert forms[fault["bias"]["pick"]] == c.parameters[f"followers.{i}.faults.0.bias"]
         assert all(get_at(data, ("controller", f"gamma{k}")) == 30 for k in range(3, 9))
     # gamma1, gamma2 are not matched by gamma[3-8]
     assert get_at(data, ("controller", "gamma1")) == 1.0

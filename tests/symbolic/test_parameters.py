@@ -128,3 +128,60 @@ def test_baseline_gains_are_parameters(repaired):
     _, dx = law(E[0], x0)
     np.testing.assert_allclose(dy[lay.n_physical : lay.n_physical + 2 * n],
                                np.asarray(dx).ravel(), rtol=1e-13)  # fmt: skip
+
+
+def _with_biases(forms, picks, *, one_of: bool):
+    """`repaired`'s data with fault windows on [0.5, 3] s and follower i's bias forms[picks[i]],
+    written plainly or as ``{one_of: forms, pick: k}``."""
+    from fodesign.scenario.load import scenario_from_data
+    from fodesign.tune import scenario_data
+
+    data = scenario_data("repaired")
+    for f, k in zip(data["followers"], picks, strict=True):
+        f["faults"][0].update(start=0.5, end=3.0)
+        f["faults"][0]["bias"] = {"one_of": list(forms), "pick": k} if one_of else forms[k]
+    return scenario_from_data(data)
+
+
+def test_a_bias_picked_from_forms_is_a_number_and_moves_the_same_numbers():
+    import fodesign
+
+    forms = [0.2, "cos(2.5*t)", ["sin(t)", 0, -0.1]]
+    a = _with_biases(forms, [0, 1, 2, 0, 1], one_of=True)
+    b = _with_biases(forms, [2, 2, 1, 0, 0], one_of=True)
+    plain = _with_biases(forms, [0, 1, 2, 0, 1], one_of=False)
+    # the picks are numbers: one formulation; a plain expression is another structure
+    assert formulation_key(a, faults=True) == formulation_key(b, faults=True)
+    assert formulation_key(a, faults=True) != formulation_key(plain, faults=True)
+    lay = parameter_layout(a, faults=True)
+    assert "followers[1].faults[0].bias.pick" in lay.names
+    assert "followers[1].faults[0].bias.one_of[2][2]" in lay.names
+    p = lay.values(a)
+    assert p[lay.names.index("followers[1].faults[0].bias.pick")] == 1.0
+    assert p[lay.names.index("followers[1].faults[0].bias.one_of[0][0]")] == 0.2
+    # the masked sum of the forms is the picked form exactly: the same trajectory, bit for bit
+    ta = fodesign.simulate(a, t_end=3.5)
+    tp = fodesign.simulate(plain, t_end=3.5)
+    assert ta.blowup is None and np.array_equal(ta.y, tp.y)
+    assert np.array_equal(ta.controls, tp.controls)
+    tb = fodesign.simulate(b, t_end=3.5)
+    assert not np.array_equal(ta.y, tb.y)  # another pick is another fault
+
+
+@pytest.mark.parametrize(("bias", "field", "want"), [
+    ({"one_of": [0.2, "cos(2.5*t)"], "pick": 2}, "bias.pick", "expected an integer"),
+    ({"one_of": [], "pick": 0}, "bias.one_of", "at least one bias"),
+    ({"one_of": [0.2, "cos(2.5*tt)"], "pick": 0}, "bias.one_of[1]", "tt"),
+    ({"one_of": [0.2]}, "bias.pick", "required key is missing"),
+])  # fmt: skip
+def test_bad_one_of_biases_name_the_field(bias, field, want):
+    from fodesign.errors import ScenarioError
+    from fodesign.scenario.load import scenario_from_data
+    from fodesign.tune import scenario_data
+
+    data = scenario_data("repaired")
+    data["followers"][3]["faults"][0]["bias"] = bias
+    with pytest.raises(ScenarioError) as e:
+        scenario_from_data(data)
+    assert e.value.field.startswith("followers[3].faults[0]")
+    assert e.value.field.endswith(field) and want in str(e.value)
