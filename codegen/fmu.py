@@ -21,9 +21,16 @@ Variables (``variableNamingConvention="structured"``, components counted from 1)
   ``mu0``, ``n_hat0``, ``m_hat0``, ``xi_lower0[r,k]``, ``xi_upper0[r,k]`` -- with the
   scenario's values as start values;
 - constants ``DT_MIN`` and ``HORIZON`` of the memory kernel; ``DefaultExperiment/stepSize``
-  is ``DT_MIN``. A step below ``DT_MIN`` (or any status other than OK) makes ``fmi2DoStep``
-  return ``fmi2Error``, logs the status's name (category ``logStatusError``) and leaves the
-  state unchanged.
+  is ``DT_MIN``;
+- calculated locals (readable, not ports): the rates the last step integrated, ``d_obs[k]``,
+  ``d_beta``, ``d_mu``, ``d_n_hat``, ``d_m_hat``, ``d_xi_lower[r,k]``, ``d_xi_upper[r,k]`` --
+  D^alpha of the controller states (6), (15)-(17) at the step's start, the law's outputs next
+  to ``u`` (0 before the first step). With the parameters they make the FMU evaluate the law
+  at states a master sets (:mod:`codegen.cosim`).
+
+A step below ``DT_MIN`` (or any status other than OK) makes ``fmi2DoStep`` return
+``fmi2Error``, logs the status's name (category ``logStatusError``) and leaves the state
+unchanged.
 
 ``canGetAndSetFMUstate`` and ``canSerializeFMUstate`` are declared: the state is plain data
 (the controller's context and every variable's value). The controller's clock starts at 0 at
@@ -213,6 +220,28 @@ def fmu_variables(
         "smallest step [s] for which the memory kernel's error bound holds")  # fmt: skip
     add("HORIZON", "local", "constant", "exact", horizon, "constants", 1,
         "time [s] up to which the memory kernel's error bound holds")  # fmt: skip
+    # the rates the last step integrated, f_k = D^alpha x at t_k (the law's outputs next to u):
+    # read with u they give a master the law's full evaluation at the states it set
+    rates = [("d_obs", n, f"observer Upsilon_{fol.name} (6)")]
+    rates += [(f"d_{g}", 1, f"adaptive gain {what}") for g, what in
+              (("beta", "beta (15)"), ("mu", "mu (15)"), ("n_hat", "N hat (15)"),
+               ("m_hat", "M hat (15)"))]  # fmt: skip
+    rates += [(f"d_xi_{side}", rn, f"fuzzy weight Xi_{side} ({eq})")
+              for side, eq in (("lower", "16"), ("upper", "17"))]  # fmt: skip
+    off = 0
+    for name, size, what in rates:
+        for e in range(size):
+            if size == 1:
+                label, comp = name, ""
+            elif size == n:
+                label, comp = f"{name}[{e + 1}]", f", component {e + 1}"
+            else:  # (rules x n), row-major
+                label = f"{name}[{e // n + 1},{e % n + 1}]"
+                comp = f", rule {e // n + 1}, component {e % n + 1}"
+            add(label, "local", "continuous", "calculated", None, "rates", off + e,
+                f"D^alpha of the {what}{comp} at the last step's start t_k, from the inputs "
+                f"set then (the rate that step integrated; 0 before the first step)")  # fmt: skip
+        off += size
     names = [row[0] for row in rows]
     if len(set(names)) != len(names):  # e.g. a leader called "u" or "s"
         dup = sorted({x for x in names if names.count(x) > 1})
@@ -228,12 +257,13 @@ def fmu_variables(
 
 
 def _var_table(variables, prefix: str, macro: str) -> str:
-    kinds = {"input": "INPUT", "output": "OUTPUT", "parameter": "PARAMETER", "local": "CONSTANT"}
+    kinds = {"input": "INPUT", "output": "OUTPUT", "parameter": "PARAMETER", "local": "LOCAL"}
     lines = []
     for v in variables:
         start = _num(v.start) if v.causality == "input" else "0.0"
+        kind = "CONSTANT" if v.variability == "constant" else kinds[v.causality]
         lines.append(
-            f"  {{{macro}_{kinds[v.causality]}, offsetof({prefix}fmu_data, {v.member}) + "
+            f"  {{{macro}_{kind}, offsetof({prefix}fmu_data, {v.member}) + "
             f"{v.element} * sizeof(double), {start}}}, /* {v.value_reference}: {v.name} */"
         )
     return "\n".join(lines)

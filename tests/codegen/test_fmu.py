@@ -450,6 +450,44 @@ def test_the_sources_rebuild_the_fmu(repaired, repaired_fmus, recording, tmp_pat
     assert np.array_equal(runs[0], runs[1])
 
 
+# ----------------------------------------------------------------------------- closed loop
+
+
+def test_the_rates_are_read_only_locals_of_the_last_step(repaired, repaired_fmus, recording,
+                                                        tmp_path):  # fmt: skip
+    """``d_*`` locals: 0 before the first step, the law's rates of the step after it (the
+    observer moves by about h^alpha/Gamma(alpha+1) times its rate), and not settable."""
+    from math import gamma
+
+    pkg, _ = repaired_fmus
+    m, f = pkg.fmus[0], pkg.followers[0]
+    md = read_model_description(str(m.path))
+    locals_ = [v for v in md.modelVariables if v.causality == "local" and
+               v.variability == "continuous"]  # fmt: skip
+    n, r = repaired.n_state, repaired.fuzzy.n_rules
+    assert [v.name for v in locals_[: n + 4]] == [f"d_obs[{k + 1}]" for k in range(n)] + \
+        ["d_beta", "d_mu", "d_n_hat", "d_m_hat"]  # fmt: skip
+    assert locals_[-1].name == f"d_xi_upper[{r},{n}]" and len(locals_) == n + 4 + 2 * r * n
+    vr = [v.valueReference for v in locals_]
+    fmu = Fmu(m, _unzip(m, tmp_path))
+    try:
+        fmu.start()
+        assert fmu.slave.getReal(vr) == [0.0] * len(vr)
+        inputs = _recorded_inputs(repaired, recording, f.index)
+        obs0 = np.array(repaired.followers[f.index].observer_initial, dtype=float)
+        out = fmu.step(inputs[0], pkg.dt_min)
+        rates = np.array(fmu.slave.getReal(vr))
+        alpha = float(repaired.followers[f.index].order)
+        c_loc = pkg.dt_min**alpha / gamma(alpha + 1)  # the first step's exact weight
+        assert np.allclose(out[n:], obs0 + c_loc * rates[:n], rtol=1e-12, atol=1e-14)
+        assert np.any(rates != 0.0)
+        with pytest.raises(FMICallException):
+            fmu.slave.setReal(vr[:1], [1.0])
+        assert "a calculated local" in fmu.log.messages[-1][2]
+    finally:
+        fmu.close()
+
+
 # ----------------------------------------------------------------------------- CLI
 
 
