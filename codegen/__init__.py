@@ -8,7 +8,9 @@
   on the sum-of-exponentials kernel of :mod:`fodesign.fde.soe`;
 - :mod:`~codegen.embedded`: the standalone embedded C package (``fodesign codegen``);
 - :mod:`~codegen.fmu`: that package's step layer as one FMI 2.0 Co-Simulation FMU per follower
-  (``fodesign codegen --fmu``).
+  (``fodesign codegen --fmu``);
+- :mod:`~codegen.cosim`: :class:`FmuController`, those FMUs (loaded with FMPy) as the
+  simulator's per-follower controllers (software in the loop through FMI).
 
 :func:`compile_controllers` gives one compiled controller per follower, for the composition
 roots (CLI, report) to pass to ``fodesign.simulate(scenario, controller=...)``; the simulator
@@ -22,6 +24,7 @@ simulator, the report or matplotlib.
 
 from codegen.build import compile_library, find_compiler
 from codegen.compiled import CompiledController, compile_controller, compile_controllers
+from codegen.cosim import FmuController, fmu_controllers
 from codegen.embedded import EmbeddedPackage, estimate_embedded, write_embedded
 from codegen.errors import CodegenError, CompileError, CompilerNotFoundError
 from codegen.generate import (
@@ -34,7 +37,8 @@ from codegen.soe import SoeKernel, soe_kernel, stability_limit
 
 __all__ = [
     "CodegenError", "CompileError", "CompiledController", "CompilerNotFoundError",
-    "ControllerSizes", "EmbeddedPackage", "GeneratedController", "SoeKernel", "compile_controller",
-    "compile_controllers", "compile_library", "estimate_embedded", "find_compiler",
-    "generate_controller", "soe_kernel", "stability_limit", "symbol_prefix", "write_embedded",
+    "ControllerSizes", "EmbeddedPackage", "FmuController", "GeneratedController", "SoeKernel",
+    "compile_controller", "compile_controllers", "compile_library", "estimate_embedded",
+    "find_compiler", "fmu_controllers", "generate_controller", "soe_kernel", "stability_limit",
+    "symbol_prefix", "write_embedded",
 ]  # fmt: skip

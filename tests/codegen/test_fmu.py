@@ -453,6 +453,95 @@ def test_the_sources_rebuild_the_fmu(repaired, repaired_fmus, recording, tmp_pat
 # ----------------------------------------------------------------------------- closed loop
 
 
+#: Horizon of the closed loop through the FMUs (test_sil's for `repaired`).
+LOOP_T_END = 1.0
+
+
+def test_fmu_controller_evaluates_the_symbolic_law_at_any_states(repaired, repaired_fmus):
+    """The adapter's reset-initialise-step cycle gives u and every rate of the law at states
+    it sets: random states (projection (16)-(17) active for many), against CasADi."""
+    from codegen.cosim import FmuController
+    from fodesign.symbolic import follower_controller
+    from tests.codegen.support import casadi_batch, random_inputs
+
+    pkg, _ = repaired_fmus
+    rng = np.random.default_rng(23)
+    count = 150
+    for m, f in zip(pkg.fmus, pkg.followers, strict=True):
+        ctrl = FmuController(repaired, f.index, m.path)
+        try:
+            inputs, active = random_inputs(repaired, f.index, rng, count)
+            assert active.any(axis=1).all()  # both projections active somewhere
+            want = casadi_batch(follower_controller(repaired, f.index), inputs, count)
+            got = [ctrl(**{k: v[:, c] for k, v in inputs.items()}) for c in range(count)]
+            assert ctrl.evaluations == count and ctrl.last_error is None
+            for name in want:
+                mine = np.array([g[name] for g in got]).T
+                assert mine.shape == want[name].shape
+                assert max_rel_diff(mine, want[name]) <= 1e-12, (f.name, name)
+            # a non-finite state is refused by the FMU: NaN (a blow-up for the simulator)
+            bad = {k: v[:, 0].copy() for k, v in inputs.items()}
+            bad["beta"][0] = np.inf
+            assert np.isnan(ctrl(**bad)["u"]).all()
+            assert "ENONFINITE" in ctrl.last_error
+            # and the next evaluation is clean again (the cycle starts with a reset)
+            again = ctrl(**{k: v[:, 1] for k, v in inputs.items()})
+            assert np.array_equal(again["u"], got[1]["u"])
+        finally:
+            ctrl.close()
+
+
+def test_closed_loop_through_the_fmus_equals_the_symbolic_controller(repaired, repaired_fmus):
+    """The simulator with the five followers' FMUs as its controllers (FMPy's FMU2Slave,
+    wired as test_sil wires the compiled C) reproduces the symbolic trajectory to test_sil's
+    1e-9, and every right-hand side and saved u was evaluated by the FMU binaries."""
+    from codegen.cosim import fmu_controllers
+    from fodesign.simulation import Callables
+
+    pkg, _ = repaired_fmus
+    sym = fodesign.simulate(repaired, controller="symbolic", t_end=LOOP_T_END)
+    fmus = fmu_controllers(repaired, [m.path for m in pkg.fmus])
+    try:
+        ctrls = Callables(fmus, name="fmu", proposed_law=True)
+        run = fodesign.simulate(repaired, controller=ctrls, t_end=LOOP_T_END)
+        # one FMU cycle per right-hand side (two per pece step) and per saved row's u
+        evals = run.options["solver_stats"]["f_evals"] + len(run.t)
+        assert [c.evaluations for c in fmus] == [evals] * repaired.n_followers
+    finally:
+        for c in fmus:
+            c.close()
+    assert sym.blowup is None and run.blowup is None
+    assert run.options["controller"] == "fmu" and run.y.shape == sym.y.shape
+    assert np.abs(run.y[-1] - run.y[0]).max() > 1.0  # the network moves: a real comparison
+    scale = np.maximum(np.max(np.abs(sym.y), axis=0), 1.0)
+    assert np.max(np.abs(run.y - sym.y) / scale) <= 1e-9
+    assert np.max(np.abs(run.controls - sym.controls)) <= 1e-9 * max(
+        1.0, np.abs(sym.controls).max()
+    )
+
+
+def test_fmu_controllers_refuse_fmus_of_other_followers(repaired, repaired_fmus, tmp_path):
+    from codegen.cosim import FmuController, fmu_controllers
+
+    pkg, _ = repaired_fmus
+    paths = [m.path for m in pkg.fmus]
+    with pytest.raises(ScenarioError) as err:
+        fmu_controllers(repaired, paths[:-1])
+    assert err.value.field == "fmu" and "expected 5 FMUs" in str(err.value)
+    # F1 hears F3 and L6, F2 other agents: its FMU lacks F1's inputs
+    with pytest.raises(ScenarioError) as err:
+        FmuController(repaired, 0, paths[1])
+    assert err.value.field == "fmu" and "obs_" in str(err.value)
+    not_fmu = tmp_path / "x.fmu"
+    not_fmu.write_bytes(b"not a zip")
+    with pytest.raises(ScenarioError) as err:
+        FmuController(repaired, 0, not_fmu)
+    assert err.value.field == "fmu" and "expected an FMI 2.0 FMU" in str(err.value)
+    with pytest.raises(ScenarioError) as err:
+        FmuController(repaired, 0, tmp_path / "missing.fmu")
+    assert err.value.field == "fmu" and "not a file" in str(err.value)
+
+
 def test_the_rates_are_read_only_locals_of_the_last_step(repaired, repaired_fmus, recording,
                                                         tmp_path):  # fmt: skip
     """``d_*`` locals: 0 before the first step, the law's rates of the step after it (the
