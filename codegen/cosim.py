@@ -120,7 +120,7 @@ class FmuController:
     Attributes
     ----------
     evaluations : int
-        Law evaluations made through the FMU (``fmi2DoStep`` calls).
+        Reset-initialise-step cycles run (one per evaluation, refused ones included).
     """
 
     def __init__(self, scenario: Scenario, i: int, path: str | os.PathLike) -> None:
@@ -152,7 +152,13 @@ class FmuController:
         cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
         add_proxy(ctypes.byref(cb))
         self._callbacks = cb
-        slave.instantiate(callbacks=cb)
+        try:
+            slave.instantiate(callbacks=cb)
+        except Exception as exc:  # NULL instance: e.g. the GUID does not match the binary
+            slave.freeLibrary()
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise ScenarioError("fmu", f"expected an FMU that instantiates, got "
+                                       f"{str(self.path)!r} ({exc})") from None  # fmt: skip
         self._slave = slave
         self._finalizer = weakref.finalize(self, _release, slave, tmp)
         self.dt = float(slave.getReal([self._vr_dt_min])[0])

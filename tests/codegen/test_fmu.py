@@ -540,6 +540,17 @@ def test_fmu_controllers_refuse_fmus_of_other_followers(repaired, repaired_fmus,
     with pytest.raises(ScenarioError) as err:
         FmuController(repaired, 0, tmp_path / "missing.fmu")
     assert err.value.field == "fmu" and "not a file" in str(err.value)
+    # F1's FMU whose description carries another GUID: its binary refuses to instantiate
+    other_guid = tmp_path / "F1.fmu"
+    with zipfile.ZipFile(paths[0]) as src, zipfile.ZipFile(other_guid, "w") as dst:
+        for item in src.infolist():
+            blob = src.read(item)
+            if item.filename == "modelDescription.xml":
+                blob = blob.replace(pkg.fmus[0].guid.encode(), pkg.fmus[1].guid.encode())
+            dst.writestr(item, blob)
+    with pytest.raises(ScenarioError) as err:
+        FmuController(repaired, 0, other_guid)
+    assert err.value.field == "fmu" and "instantiates" in str(err.value)
 
 
 def test_the_rates_are_read_only_locals_of_the_last_step(repaired, repaired_fmus, recording,
