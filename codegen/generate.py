@@ -41,7 +41,12 @@ import casadi as ca
 import numpy as np
 
 from fodesign.atomic import staged_directory, write_json
-from fodesign.compiler import CACHE_ENV, cache_root, writable_cache  # noqa: F401  (public here)
+from fodesign.compiler import (  # noqa: F401  (public here)
+    CACHE_ENV,
+    cache_root,
+    silence_unused_parameters,
+    writable_cache,
+)
 from fodesign.errors import ScenarioError
 from fodesign.scenario.model import Scenario
 from fodesign.symbolic import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, follower_controller
@@ -197,32 +202,6 @@ def _sha(path: Path) -> str:
 
 # Function definitions whose opening brace ends the line, e.g.
 # "static int casadi_f0(const casadi_real** arg, ..., int mem) {"
-_DEFINITION = re.compile(r"^(?P<head>[A-Za-z_][\w \*]*\b\w+\((?P<params>[^()]*)\)) ?\{$", re.M)
-
-
-def silence_unused_parameters(text: str) -> str:
-    """Add ``(void)p;`` for each parameter a multi-line function definition never uses.
-
-    CasADi's entry points keep the uniform ``(arg, res, iw, w, mem)`` signature whether or not
-    they use each argument, which ``-Wall -Wextra -Werror`` rejects as unused parameters. The
-    casts change no behaviour and keep the sources warning-free without pragmas or dropped flags.
-    """
-    out, pos = [], 0
-    for m in _DEFINITION.finditer(text):
-        end = text.find("\n}", m.end())
-        body = text[m.end() : end if end >= 0 else len(text)]
-        params = m.group("params").strip()
-        names = [] if params in ("", "void") else [re.findall(r"\w+", p)[-1] for p in
-                                                   params.split(",")]  # fmt: skip
-        unused = [n for n in names if not re.search(rf"\b{n}\b", body)]
-        out.append(text[pos : m.end()])
-        if unused:
-            out.append("\n  " + " ".join(f"(void){n};" for n in unused))
-        pos = m.end()
-    out.append(text[pos:])
-    return "".join(out)
-
-
 def _macro(prefix: str) -> str:
     return prefix.rstrip("_").upper()
 

@@ -2,7 +2,7 @@
 
 Used by :mod:`codegen` (the controllers) and by :mod:`fodesign.fde` (the compiled time loop),
 so it lives below both. The flags are strict on purpose: the generated sources (after
-:func:`codegen.generate.silence_unused_parameters`) compile without a single warning under
+:func:`silence_unused_parameters`) compile without a single warning under
 gcc and clang with ``-Wall -Wextra -Werror -pedantic``, and the tests keep it that way.
 
 **Cache directory.** ``$FODESIGN_CACHE_DIR`` if set, else the platform's user cache directory
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -174,3 +175,29 @@ def compile_library(
             raise CompileError(args, proc.stderr or f"exit code {proc.returncode}")
         write_bytes(output, built.read_bytes(), mode=0o755)
     return output
+
+
+_DEFINITION = re.compile(r"^(?P<head>[A-Za-z_][\w \*]*\b\w+\((?P<params>[^()]*)\)) ?\{$", re.M)
+
+
+def silence_unused_parameters(text: str) -> str:
+    """Add ``(void)p;`` for each parameter a multi-line function definition never uses.
+
+    CasADi's entry points keep the uniform ``(arg, res, iw, w, mem)`` signature whether or not
+    they use each argument, which ``-Wall -Wextra -Werror`` rejects as unused parameters. The
+    casts change no behaviour and keep the sources warning-free without pragmas or dropped flags.
+    """
+    out, pos = [], 0
+    for m in _DEFINITION.finditer(text):
+        end = text.find("\n}", m.end())
+        body = text[m.end() : end if end >= 0 else len(text)]
+        params = m.group("params").strip()
+        names = [] if params in ("", "void") else [re.findall(r"\w+", p)[-1] for p in
+                                                   params.split(",")]  # fmt: skip
+        unused = [n for n in names if not re.search(rf"\b{n}\b", body)]
+        out.append(text[pos : m.end()])
+        if unused:
+            out.append("\n  " + " ".join(f"(void){n};" for n in unused))
+        pos = m.end()
+    out.append(text[pos:])
+    return "".join(out)

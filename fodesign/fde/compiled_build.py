@@ -26,22 +26,32 @@ from typing import Any
 import numpy as np
 
 from fodesign.compiler import (
+    STRICT_CFLAGS,
     CodegenError,
     compile_library,
     compiler_identity,
     find_compiler,
+    silence_unused_parameters,
     writable_cache,
 )
 from fodesign.errors import FodesignError
 
+from .compiled_loop import STATUS, check_abi
 from .exceptions import FdeInputError
 
-#: The driver (one call runs a block of steps).
+#: The driver (one call runs a block of steps) and its ABI with :mod:`.compiled_loop`.
 DRIVER = Path(__file__).with_name("c") / "loop.c"
+HEADER = DRIVER.with_name("loop.h")
 #: Bump when the emitted text changes for the same Functions.
-LOOP_VERSION = 2  # 2: f takes the parameter vector p
-#: No FMA contraction, so the element-wise operations round as numpy's do.
-CFLAGS = ("-O3", "-std=c99", "-fPIC", "-ffp-contract=off")
+LOOP_VERSION = 3  # 2: f takes the parameter vector p; 3: loop.h, strict flags, native code
+#: The foundation's strict flags at -O3, and no FMA contraction, so the element-wise
+#: operations round as numpy's do (vectorising across entries reorders no sum).
+CFLAGS = (*(f for f in STRICT_CFLAGS if f != "-O2"), "-O3", "-ffp-contract=off")
+#: Code for this machine's vector units (AVX2 and the like: the history's passes run ~1.5x
+#: faster than at the baseline ISA), with the CPU in the cache key (:func:`cpu_identity`), so a
+#: cache shared by other machines never loads code they cannot run. Dropped when the compiler
+#: does not know the flag.
+NATIVE_FLAGS = ("-march=native",)
 
 _LOCK = threading.Lock()
 _LOADED: dict[str, ctypes.CDLL] = {}
@@ -137,6 +147,45 @@ def _identity(cmd: tuple[str, ...]) -> str:
     return compiler_identity(list(cmd))
 
 
+@functools.lru_cache(maxsize=1)
+def cpu_identity() -> str:
+    """This machine's CPU as native code depends on it: the architecture and, where
+    ``/proc/cpuinfo`` says, the model name and the instruction-set flags."""
+    import platform
+
+    text = ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            text = fh.read(1 << 16)
+    except OSError:
+        pass
+    wanted = ("model name", "flags", "features", "cpu part", "isa")
+    lines = {ln.split(":", 1)[0].strip().lower(): ln.split(":", 1)[1].strip()
+             for ln in text.splitlines() if ":" in ln}  # fmt: skip
+    return " | ".join([platform.machine(), *(f"{k}: {lines[k]}" for k in wanted if k in lines)])
+
+
+@functools.lru_cache(maxsize=8)
+def loop_cflags(cmd: tuple[str, ...]) -> tuple[str, ...]:
+    """:data:`CFLAGS` plus :data:`NATIVE_FLAGS` if the compiler ``cmd`` accepts them."""
+    import subprocess
+
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "probe.c"
+        src.write_text("int fde_probe(void) { return 0; }\n", encoding="utf-8")
+        proc = subprocess.run([*cmd, *CFLAGS, *NATIVE_FLAGS, "-c", str(src), "-o",
+                               str(Path(tmp) / "probe.o")], capture_output=True, text=True,
+                              check=False)  # fmt: skip
+    ok = proc.returncode == 0 and not proc.stderr.strip()
+    return (*CFLAGS, *NATIVE_FLAGS) if ok else CFLAGS
+
+
+def _flags_key(cmd: list[str]) -> str:
+    flags = loop_cflags(tuple(cmd))
+    native = f" cpu {cpu_identity()}" if NATIVE_FLAGS[0] in flags else ""
+    return " ".join([*cmd, *flags]) + native
+
+
 def _key(fns: RhsFunctions, cmd: list[str]) -> str:
     import casadi as ca
 
@@ -144,8 +193,9 @@ def _key(fns: RhsFunctions, cmd: list[str]) -> str:
     for part in (
         f"loop {LOOP_VERSION} casadi {ca.__version__}",
         _identity(tuple(cmd)),
-        " ".join([*cmd, *CFLAGS]),
+        _flags_key(cmd),
         DRIVER.read_text(encoding="utf-8"),
+        HEADER.read_text(encoding="utf-8"),
     ):
         h.update(part.encode())
     for fn in (fns.f, fns.g):
@@ -171,7 +221,9 @@ def _generate(fns: RhsFunctions, directory: Path, key: str) -> tuple[Path, list[
         cg.add(ca.Function(name, ins, fn.call(ins)))
         defs += [f"-DFDE_{kind.upper()}={name}", f"-DFDE_{kind.upper()}_WORK={name}_work"]
     cg.generate(str(directory) + os.sep)
-    return directory / "rhs.c", defs
+    src = directory / "rhs.c"
+    src.write_text(silence_unused_parameters(src.read_text(encoding="utf-8")), encoding="utf-8")
+    return src, defs
 
 
 def load(fns: RhsFunctions, *, cc: str | None = None) -> Loaded:
@@ -188,13 +240,16 @@ def load(fns: RhsFunctions, *, cc: str | None = None) -> Loaded:
     fodesign.errors.OutputPathError
         The cache directory cannot be written (names ``FODESIGN_CACHE_DIR``).
     """
-    key = _key(fns, find_compiler(cc))
+    cmd = find_compiler(cc)
+    key = _key(fns, cmd)
 
     def build(tmp: Path, target: Path) -> None:
         src, defs = _generate(fns, tmp, key)
-        compile_library([src, DRIVER], target, cc=cc, cflags=(*CFLAGS, *defs))
+        compile_library([src, DRIVER], target, cc=cc, cflags=(*loop_cflags(tuple(cmd)), *defs),
+                        include_dirs=[DRIVER.parent])  # fmt: skip
 
     lib, built = _cached_library(key, "libfdeloop.so", build)
+    check_abi(lib)
     return Loaded(lib=lib, params=fns.params, key=key, built=built)
 
 
@@ -242,8 +297,8 @@ def row_function(fn: Any, params: Any, *, cc: str | None = None) -> Callable:
     cmd = find_compiler(cc)
     h = hashlib.sha256()
     for part in (f"rows {LOOP_VERSION} casadi {ca.__version__}", _identity(tuple(cmd)),
-                 " ".join([*cmd, *CFLAGS]), ROWS_DRIVER.read_text(encoding="utf-8"),
-                 H.serialize()):  # fmt: skip
+                 _flags_key(cmd), ROWS_DRIVER.read_text(encoding="utf-8"),
+                 HEADER.read_text(encoding="utf-8"), H.serialize()):  # fmt: skip
         h.update(part.encode())
     key = h.hexdigest()[:20]
 
@@ -254,8 +309,13 @@ def row_function(fn: Any, params: Any, *, cc: str | None = None) -> Callable:
         ins = H.mx_in()
         cg.add(ca.Function(name, ins, H.call(ins)))
         cg.generate(str(tmp) + os.sep)
+        src = tmp / "rows_fn.c"
+        src.write_text(silence_unused_parameters(src.read_text(encoding="utf-8")),
+                       encoding="utf-8")  # fmt: skip
         defs = (f"-DFDE_H={name}", f"-DFDE_H_WORK={name}_work")
-        compile_library([tmp / "rows_fn.c", ROWS_DRIVER], target, cc=cc, cflags=(*CFLAGS, *defs))
+        compile_library([src, ROWS_DRIVER], target, cc=cc,
+                        cflags=(*loop_cflags(tuple(cmd)), *defs),
+                        include_dirs=[DRIVER.parent])  # fmt: skip
 
     lib, _ = _cached_library(key, "libfderows.so", build)
     vp, ll = ctypes.c_void_p, ctypes.c_longlong
@@ -272,9 +332,9 @@ def row_function(fn: Any, params: Any, *, cc: str | None = None) -> Callable:
         fail = ctypes.c_longlong(-1)
         status = lib.fde_rows(tt.ctypes.data, YY.ctypes.data, tt.size, dim, keep_p.ctypes.data,
                               out.ctypes.data, k, ctypes.byref(fail))  # fmt: skip
-        if status == 5:
+        if status == STATUS["NO_MEMORY"]:
             raise MemoryError("compiled rows: the CasADi work vectors could not be allocated")
-        if status:
+        if status != STATUS["OK"]:
             raise FdeInputError("f", f"expected the compiled output function to evaluate, "
                                      f"got status {status} at row {fail.value}")  # fmt: skip
         return out

@@ -16,7 +16,9 @@ same in the same order; the lag sums and the mode fold add in another order than
 from __future__ import annotations
 
 import ctypes
+import re
 from collections import OrderedDict
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,8 +32,21 @@ _LL, _D, _P = ctypes.c_longlong, ctypes.c_double, ctypes.c_void_p
 BLOCK = 256  # steps per call without delays (with them: the stencil block of Aux, as small)
 
 
+def _statuses(header: Path) -> dict[str, int]:
+    """The ``FDE_STATUS_*`` codes of ``c/loop.h``: one table for C and Python."""
+    text = header.read_text(encoding="utf-8")
+    return {m[1]: int(m[2]) for m in re.finditer(r"^#define FDE_STATUS_(\w+) (\d+)", text, re.M)}
+
+
+#: ``{name: code}`` of the driver's statuses (``OK``, ``NONFINITE``, ``BOUND``, ``F_FAILED``,
+#: ``G_FAILED``, ``NO_MEMORY``), read from c/loop.h.
+STATUS = _statuses(Path(__file__).with_name("c") / "loop.h")
+_NAMES = {v: k for k, v in STATUS.items()}
+
+
 class _Data(ctypes.Structure):
-    """Mirror of ``fde_data`` in c/loop.c (same fields, same order)."""
+    """Mirror of ``fde_data`` in c/loop.h (same fields, same order; :func:`check_abi` compares
+    its size with the library's ``fde_data_size()``)."""
 
     _fields_ = [
         *((n, _LL) for n in ("dim", "K", "B", "KZ", "n_runs", "correctors")),
@@ -173,6 +188,17 @@ def _set_block(d: _Data, tabs: dict, m0: int, keep: list) -> int:
     return stop
 
 
+def check_abi(lib) -> None:
+    """Refuse a library whose ``fde_data`` is not the size of :class:`_Data` (a driver and a
+    mirror that drifted apart would read each other's fields as garbage)."""
+    size = lib.fde_data_size
+    size.restype, size.argtypes = _LL, []
+    if int(size()) != ctypes.sizeof(_Data):
+        raise AssertionError(f"compiled loop: expected sizeof(fde_data) == {ctypes.sizeof(_Data)} "
+                             f"(the ctypes mirror), got {int(size())}: c/loop.h and "
+                             "compiled_loop._Data differ")  # fmt: skip
+
+
 def run(lib, hist, aux, out, N: int, h: float, bound: float, progress, stats: dict[str, Any],
         *, a0, correctors: int, params=None) -> BlowUp | None:  # fmt: skip
     """Steps 1..N in C (see the module doc); the Python loop's ``_run`` contract. ``params``:
@@ -196,7 +222,7 @@ def run(lib, hist, aux, out, N: int, h: float, bound: float, progress, stats: di
     pstep = max(1, N // 100) if progress is not None else N + 2
     next_p = pstep
     m0 = 1
-    status = 0
+    status = STATUS["OK"]
     try:
         while m0 <= N:
             block_keep: list = []
@@ -231,16 +257,17 @@ def run(lib, hist, aux, out, N: int, h: float, bound: float, progress, stats: di
                 n += correctors * int(applied[done])
             stats["window_policy_applied"] += n
     del keep
-    if status in (1, 2):
+    name = _NAMES.get(status, str(status))
+    if name in ("NONFINITE", "BOUND"):
         m, j = int(d.fail_m), int(d.fail_j)
-        reason = "non-finite" if status == 1 else "bound"
+        reason = "non-finite" if name == "NONFINITE" else "bound"
         return BlowUp(t=m * h, index=j, value=float(d.fail_v), reason=reason)
-    if status == 5:
+    if name == "NO_MEMORY":
         raise MemoryError("compiled loop: the CasADi work vectors could not be allocated")
-    if status:
-        what = {3: "f", 4: "g"}.get(status, "engine")
+    if name != "OK":
+        what = {"F_FAILED": "f", "G_FAILED": "g"}.get(name, "engine")
         raise FdeInputError(
-            what, f"expected the compiled {what} to evaluate, got status {status} at "
+            what, f"expected the compiled {what} to evaluate, got status FDE_STATUS_{name} at "
             f"t={int(d.fail_m) * h}",
         )  # fmt: skip
     if progress is not None and N % pstep:

@@ -13,57 +13,15 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef long long fde_int;
+#include "loop.h"
 
+/* CasADi-generated; the names come from the compile line (-DFDE_F=..., -DFDE_G=...) */
 int FDE_F(const double **arg, double **res, fde_int *iw, double *w, int mem);
 int FDE_F_WORK(fde_int *sz_arg, fde_int *sz_res, fde_int *sz_iw, fde_int *sz_w);
 #ifdef FDE_G
 int FDE_G(const double **arg, double **res, fde_int *iw, double *w, int mem);
 int FDE_G_WORK(fde_int *sz_arg, fde_int *sz_res, fde_int *sz_iw, fde_int *sz_w);
 #endif
-
-/* Field order mirrors fodesign/fde/compiled_loop.py (_Data). */
-typedef struct fde_data {
-    fde_int dim, K, B, KZ, n_runs, correctors;
-    const fde_int *runs;          /* (n_runs, 3): start, stop, order index */
-    const double *W;              /* (n_orders, 2B, 2, KZ): lag weights per phase m mod 2B */
-    const double *st;             /* (n_orders, st_stride): f_0's start weight, step m0 + r */
-    fde_int st_stride;
-    double *Z;                    /* (KZ, dim): modes H, ring R (2B), y0, f0 */
-    const double *qB;             /* (K): q_l^B */
-    const double *E;              /* (K, B): q_l^(B-1-i) */
-    const double *a0;             /* (dim): corrector weight of f_m */
-    double h, bound;
-    /* discrete delays (nd = 0: none) */
-    fde_int nd, nr;
-    const fde_int *dsel;          /* (nd): delayed components */
-    double *Yr;                   /* (nr, nd): ring, grid row m at m mod nr */
-    const fde_int *dfi;           /* (rows, 4, nd): flat indices into Yr */
-    const double *dw;             /* (rows, 4, nd) */
-    const unsigned char *dearly;  /* (rows, nd): t - d <= 0 */
-    const unsigned char *dzero;   /* (rows, nd): d = 0 */
-    const double *y0d;            /* (nd) */
-    /* distributed delays (nw = 0: none) */
-    fde_int nw;
-    const fde_int *wsel;          /* (nw) */
-    double *Gc, *gv;              /* (nr, nw): running integral G and g of each row */
-    const fde_int *wfi;           /* (rows, 4, nw): flat indices into Gc */
-    const double *ww;             /* (rows, 4, nw) */
-    const unsigned char *wearly;  /* (rows, nw): t - tau < 0 */
-    const unsigned char *wzero;   /* (rows, nw): tau = 0 */
-    const double *ws;             /* (rows, nw): s = t - tau */
-    const double *g0w;            /* (nw): g(y0) */
-    /* output */
-    double *Yout;                 /* (out_rows, dim) */
-    fde_int every, n_steps, out_rows;
-    double *last, *fmax;          /* (dim) */
-    double *work;                 /* (8 dim): scratch */
-    double *Yobs;                 /* (m1 - m0, dim): every step of the call, or NULL */
-    /* results */
-    fde_int fail_m, fail_j, f_evals, g_evals;
-    double fail_v;
-    const double *params;         /* (np): f's parameter input p, the run's numbers */
-} fde_data;
 
 typedef struct fde_fun {
     const double **arg;
@@ -136,7 +94,7 @@ static int evaluate(fde_data *d, fde_ws *k, fde_int m, fde_int r, double t, cons
         const double half_h = 0.5 * d->h;
         k->g.arg[0] = y;
         k->g.res[0] = k->gy;
-        if (FDE_G(k->g.arg, k->g.res, k->g.iw, k->g.w, 0)) return 4;
+        if (FDE_G(k->g.arg, k->g.res, k->g.iw, k->g.w, 0)) return FDE_STATUS_G_FAILED;
         d->g_evals++;
         for (c = 0; c < nw; ++c) { /* G_m = G_(m-1) + (h/2)(g_(m-1) + g_m) */
             const double gm = k->gy[d->wsel[c]];
@@ -156,7 +114,7 @@ static int evaluate(fde_data *d, fde_ws *k, fde_int m, fde_int r, double t, cons
             k->z[d->wsel[c]] = Gm[c] - val;
         }
 #else
-        return 4;
+        return FDE_STATUS_G_FAILED;
 #endif
     }
     k->f.arg[0] = &t;
@@ -166,13 +124,15 @@ static int evaluate(fde_data *d, fde_ws *k, fde_int m, fde_int r, double t, cons
     k->f.arg[4] = d->params;
     k->f.res[0] = out;
     d->f_evals++;
-    return FDE_F(k->f.arg, k->f.res, k->f.iw, k->f.w, 0) ? 3 : 0;
+    return FDE_F(k->f.arg, k->f.res, k->f.iw, k->f.w, 0) ? FDE_STATUS_F_FAILED : FDE_STATUS_OK;
 }
 
-/* Entries per block of the state: the accumulators of a block stay in L1 while every row of
- * Z streams past once, so a step reads the history once (memory-bandwidth bound) instead of
- * reading and writing yp, base once per four rows.  The sums per entry are unchanged. */
-#define FDE_JB 256
+/* Entries per block of the state: the accumulators of a block (2 x 16 KiB) stay in L1/L2 while
+ * every row of Z streams past once, so a step reads the history once instead of reading and
+ * writing yp, base once per four rows.  Long runs per row keep the hardware prefetcher and the
+ * TLB ahead of ~80 concurrent row streams (measured: 2048 entries ran the history 1.3-1.7x
+ * faster than 256 at 40 006 states).  The sums per entry are unchanged. */
+#define FDE_JB 2048
 
 /* yp = y0 + sum pred[m-j] f_j, base = y0 + sum corr[m-j] f_j (the lag sums of step m); four
  * rows of Z per pass over a block of entries */
@@ -256,21 +216,21 @@ static void store(fde_data *d, fde_int m, fde_int r, const double *y) {
     memcpy(d->last, y, n);
 }
 
-/* 0: done; 1: non-finite y; 2: |y_j| > bound; 3: f failed; 4: g failed; 5: no memory.
- * On 1-4, fail_m / fail_j / fail_v say where; step fail_m is not stored. */
+/* An FDE_STATUS_* code (loop.h); on NONFINITE .. G_FAILED, fail_m / fail_j / fail_v say
+ * where, and step fail_m is not stored. */
 int fde_run(fde_data *d, fde_int m0, fde_int m1) {
     const fde_int dim = d->dim;
     double *yp = d->work, *base = yp + dim, *y = base + dim, *fy = y + dim;
     fde_ws k;
     fde_int m, j, c;
-    int status = 0;
+    int status = FDE_STATUS_OK;
     k.yd = fy + dim;
     k.z = k.yd + dim;
     k.gy = k.z + dim;
     memset(k.z, 0, (size_t)dim * sizeof(double));
-    if (fun_alloc(&k.f, FDE_F_WORK)) status = 5;
+    if (fun_alloc(&k.f, FDE_F_WORK)) status = FDE_STATUS_NO_MEMORY;
 #ifdef FDE_G
-    if (fun_alloc(&k.g, FDE_G_WORK)) status = 5;
+    if (fun_alloc(&k.g, FDE_G_WORK)) status = FDE_STATUS_NO_MEMORY;
 #else
     k.g.arg = NULL;
     k.g.res = NULL;
@@ -294,13 +254,13 @@ int fde_run(fde_data *d, fde_int m0, fde_int m1) {
         }
         for (j = 0; j < dim; ++j)
             if (!isfinite(y[j])) {
-                status = 1;
+                status = FDE_STATUS_NONFINITE;
                 break;
             }
         if (!status)
             for (j = 0; j < dim; ++j)
                 if (fabs(y[j]) > d->bound) {
-                    status = 2;
+                    status = FDE_STATUS_BOUND;
                     break;
                 }
         if (status) {
@@ -325,3 +285,5 @@ int fde_run(fde_data *d, fde_int m0, fde_int m1) {
 #endif
     return status;
 }
+
+fde_int fde_data_size(void) { return (fde_int)sizeof(fde_data); }
