@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fodesign.check import CheckResult
+from fodesign.document import Figure
 from fodesign.options import positive_options
 from fodesign.report.claims import Claim
-from fodesign.report.document import Figure
 from fodesign.report.jsonify import chaos_json, clean
 from fodesign.report.tables import ComparisonRow, MetricDefinition
 from fodesign.report.timing import QUICK_HORIZON, QUICK_SIZES, SIZES, RuntimeScaling, UpdateTiming
@@ -430,8 +430,8 @@ def write_report(report: Report, out_dir: str | Path) -> list[Path]:
     at the end (:func:`fodesign.atomic.staged_directory`), so a failure leaves nothing behind.
     """
     from fodesign.atomic import staged_directory, write_bytes, write_json
-    from fodesign.report.render_html import render_html
-    from fodesign.report.render_md import render_markdown
+    from fodesign.document.html import render_html
+    from fodesign.document.markdown import render_markdown
     from fodesign.report.sections import build_document
 
     out = Path(out_dir)

@@ -15,9 +15,9 @@ import math
 import numpy as np
 from matplotlib.figure import Figure as MplFigure
 
+from fodesign.document import Figure
 from fodesign.report import figures as fg
 from fodesign.report import paper
-from fodesign.report.document import Figure
 from fodesign.report.evaluators_fair import BASELINES, as_float
 
 #: Section key of a scenario's fair-comparison figures in ``Report.figures``.

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 
-VERDICT_CLASS = {"holds": "holds", "refuted": "refuted", "not reproduced": "notrep",
-                 "not checkable": "notchk"}  # fmt: skip
+from fodesign.document.model import VERDICT_CLASS
+
+__all__ = ["VERDICT_CLASS"]  # the verdict order, re-exported for the sections
 
 
 def num(x, digits: int = 3) -> str:

@@ -6,8 +6,8 @@
 
 from __future__ import annotations
 
+from fodesign.document import Figure
 from fodesign.report import figures as fg
-from fodesign.report.document import Figure
 
 
 def _make(stem: str, title: str, caption: str, fig) -> Figure | None:

@@ -14,13 +14,13 @@ import pytest
 
 from fodesign.compare.fair import _families, family_of
 from fodesign.compare.stats import paired_test, summary
+from fodesign.document import Document
+from fodesign.document.html import render_html
+from fodesign.document.markdown import render_markdown
 from fodesign.report import build
 from fodesign.report.claims import Claim, ClaimInputs, ScenarioOutcome, claim_specs
-from fodesign.report.document import Document
 from fodesign.report.fair_figures import fair_figures, plot_fair_samples
 from fodesign.report.jsonify import clean
-from fodesign.report.render_html import render_html
-from fodesign.report.render_md import render_markdown
 from fodesign.report.sections import SECTIONS
 from fodesign.scenario import load_scenario
 

@@ -17,7 +17,7 @@ import pytest
 import yaml
 
 from fodesign.cli import main
-from fodesign.report.document import Callout, Paragraph, Section, Span, Table
+from fodesign.document import Callout, Paragraph, Section, Span, Table
 from fodesign.report.sections import SECTIONS
 from fodesign.scenario import scenario_text
 from fodesign.scenario.load import parse_yaml
@@ -163,7 +163,7 @@ def test_figures_need_no_pyplot_and_no_backend_switch():
 
 
 def test_both_renderers_walk_every_block_and_escape_user_text():
-    from fodesign.report.document import (
+    from fodesign.document import (
         BR,
         Bullets,
         Card,
@@ -175,8 +175,8 @@ def test_both_renderers_walk_every_block_and_escape_user_text():
         b,
         code,
     )
-    from fodesign.report.render_html import render_html
-    from fodesign.report.render_md import render_markdown
+    from fodesign.document.html import render_html
+    from fodesign.document.markdown import render_markdown
 
     evil = "<script>x|y</script>"
     blocks = (

@@ -1,7 +1,7 @@
 """The report's sections (one registry, :data:`SECTIONS`) and the document they make.
 
 :func:`build_document` asks every registered section, in registration order, for its
-:class:`~fodesign.report.document.Section` and returns the :class:`Document` that both
+:class:`~fodesign.document.Section` and returns the :class:`Document` that both
 renderers walk.
 """
 
@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 from dataclasses import replace
 
-from fodesign.report.document import Document, Section, b, rich
+from fodesign.document import Document, Section, b, rich
 from fodesign.report.fmt import seconds
 from fodesign.report.sections.registry import SECTIONS
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from fodesign.check import CheckResult
 from fodesign.check.result import ACTUATOR_LIMIT
-from fodesign.report.document import (
+from fodesign.document import (
     Bullets,
     Code,
     Paragraph,

@@ -10,7 +10,7 @@ It renders ``report.fair_comparison`` (the ``fair_comparison`` dict of ``metrics
 from __future__ import annotations
 
 from fodesign.compare import stats
-from fodesign.report.document import (
+from fodesign.document import (
     Callout,
     Paragraph,
     Section,

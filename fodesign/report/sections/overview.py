@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fodesign.report.document import (
+from fodesign.document import (
     BR,
     Callout,
     Card,
@@ -129,9 +129,12 @@ _LEGEND = rich(
 
 
 def _evidence(claim, subject: str, companions) -> tuple:
+    """The claim in full, the evidence per scenario (one entry where they agree) and the rule:
+    the text folded under the claim's line."""
     same = [c.name for c in companions if (o := claim.on(c.name)) is not None
             and o.evidence == claim.evidence]  # fmt: skip
-    ev = rich(b(", ".join([subject, *same]) + ":"), " ", claim.evidence)
+    ev = rich(claim.claim, " ", muted(f"(§{claim.section})"), BR,
+              b(", ".join([subject, *same]) + ":"), " ", claim.evidence)  # fmt: skip
     for c in companions:
         o = claim.on(c.name)
         if o is not None and c.name not in same:
@@ -141,15 +144,15 @@ def _evidence(claim, subject: str, companions) -> tuple:
 
 @SECTIONS.decorator("claims", display="Claims")
 def claims(report) -> Section:
-    """Every claim of the paper: the paper's value, ours per scenario, verdicts, evidence."""
+    """Every claim of the paper, one line each (claim, paper, ours per scenario, verdicts),
+    with its statement, evidence and rule folded under it."""
     subj, comps = report.subject.name, report.companions
     head = [("claim",), ("paper",), (f"measured ({subj})",), ("verdict",)]
     for c in comps:
         head += [(f"measured ({c.name})",), ("verdict",)]
-    head.append(("evidence",))
-    rows = []
+    rows, folded = [], []
     for c in report.claims:
-        row = [rich(Span(c.id, "cid"), " ", c.claim, " ", muted(f"(§{c.section})")),
+        row = [rich(Span(c.id, "cid"), " ", c.claim),
                (paper_value(c.paper, c.unit),), (with_unit(c.measured, c.unit),),
                (Span(c.verdict, "verdict"),)]  # fmt: skip
         for comp in comps:
@@ -159,11 +162,20 @@ def claims(report) -> Section:
                 if o is None
                 else [(with_unit(o.measured, c.unit),), (Span(o.verdict, "verdict"),)]
             )
-        row.append(_evidence(c, subj, comps))
         rows.append(tuple(row))
-    table = Table(tuple(head), tuple(rows), kind="claims",
-                  column_kinds=((0, "claim"), (len(head) - 1, "ev")))  # fmt: skip
-    return Section("claims", "Claims of the paper", (Paragraph(_LEGEND, note=True), table))
+        folded.append(_evidence(c, subj, comps))
+    kinds = ((0, "claim"), *((k, "verdict") for k in range(3, len(head), 2)))
+    table = Table(tuple(head), tuple(rows), kind="claims", column_kinds=kinds,
+                  folded=tuple(folded))  # fmt: skip
+    note = Paragraph(
+        rich(
+            "One line per claim; open a claim (▸) for its statement in full, the "
+            "evidence on each scenario and the rule of its verdict."
+        ),
+        note=True,
+    )
+    # the table first, so the first screen shows what was checked; the legend below it
+    return Section("claims", "Claims of the paper", (note, table, Paragraph(_LEGEND, note=True)))
 
 
 @SECTIONS.decorator("scenario", display="Scenario")

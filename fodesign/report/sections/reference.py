@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from fodesign.report.document import BR, Code, Paragraph, Section, Subsection, Table, code, rich
+from fodesign.document import BR, Math, Paragraph, Section, Subsection, Table, code, rich
 from fodesign.report.fmt import seconds
 from fodesign.report.sections.registry import SECTIONS
 
@@ -39,16 +39,17 @@ def changes(report) -> Section | None:
 
 @SECTIONS.decorator("equations", display="Equations")
 def equations(report) -> Section:
-    """The model equations of every scenario, rendered by sympy as LaTeX source."""
+    """The model equations of every scenario, rendered by sympy (LaTeX, shown as MathML)."""
     note = rich(
         "Rendered by sympy from the scenario (",
         code("fodesign.symbolic.latex_equations"),
-        "), shown as LaTeX source; numbers in parentheses are the paper's equations.",
+        "), shown as MathML (report.md keeps the LaTeX); numbers in parentheses are the "
+        "paper's equations.",
     )
     subs = tuple(
         Subsection(
             (f"{name}: {len(eqs)} equations",),
-            tuple(Code(tex, "latex", label) for label, tex in eqs),
+            tuple(Math(tex, label) for label, tex in eqs),
             "open" if k == 0 else "closed",
         )
         for k, (name, eqs) in enumerate(report.equations.items())

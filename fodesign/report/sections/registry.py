@@ -15,8 +15,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from fodesign.document import Section
 from fodesign.registry import Registry
-from fodesign.report.document import Section
 
 SectionBuilder = Callable[[object], Section | None]
 

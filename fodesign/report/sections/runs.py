@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from fodesign.report.document import (
+from fodesign.document import (
     Paragraph,
     Section,
     Span,

@@ -13,8 +13,7 @@ import math
 
 import numpy as np
 
-from fodesign.metrics import hull_distance
-from fodesign.report.document import (
+from fodesign.document import (
     Bullets,
     Code,
     Paragraph,
@@ -26,6 +25,7 @@ from fodesign.report.document import (
     rich,
     status,
 )
+from fodesign.metrics import hull_distance
 from fodesign.report.fmt import num
 from fodesign.report.sections.registry import SECTIONS
 

@@ -1,18 +1,20 @@
-"""The report as Markdown (figures linked from ``figures/``, equations as LaTeX blocks).
+"""A document as Markdown (figures linked from ``figures/``, equations as ``$$`` blocks).
 
-A thin renderer: it walks a :class:`fodesign.report.document.Document`, like
-:mod:`fodesign.report.render_html`, and knows nothing about claims, checks or scenarios.
+A thin renderer: it walks a :class:`fodesign.document.Document`, like
+:mod:`fodesign.document.html`, and knows nothing about claims, checks, scenarios or campaigns.
+A table's folded rows are listed below it, one item per row.
 """
 
 from __future__ import annotations
 
-from fodesign.report.document import (
+from fodesign.document.model import (
     Bullets,
     Callout,
     Cards,
     Code,
     Document,
     Figure,
+    Math,
     Paragraph,
     Rich,
     Section,
@@ -49,7 +51,11 @@ def _table(t: Table) -> str:
         "|" + "|".join("---:" if k in t.numeric else "---" for k in range(len(t.head))) + "|",
     ]
     out += ["| " + " | ".join(_cell(c) for c in r) + " |" for r in t.rows]
-    return "\n".join(out) + "\n"
+    text = "\n".join(out) + "\n"
+    if t.folded:  # the folded details below the table, one item per row
+        text += "\n" + "".join(f"- {inline(r[0])}: {inline(f)}\n"
+                               for r, f in zip(t.rows, t.folded, strict=True))  # fmt: skip
+    return text
 
 
 def block(x, level: int = 3) -> str:
@@ -65,6 +71,9 @@ def block(x, level: int = 3) -> str:
     if isinstance(x, Code):
         label = f"**{x.label}**\n\n" if x.label else ""
         return f"{label}```{x.language}\n{x.text}\n```\n"
+    if isinstance(x, Math):
+        label = f"**{x.label}**\n\n" if x.label else ""
+        return f"{label}$$\n{x.latex}\n$$\n"
     if isinstance(x, Bullets):
         return "".join(f"- {inline(i)}\n" for i in x.items)
     if isinstance(x, Cards):

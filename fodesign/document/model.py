@@ -1,12 +1,12 @@
-"""The report as one document model, rendered by two thin renderers (HTML and Markdown).
+"""The document model: a page as frozen dataclasses, rendered by two thin renderers.
 
 A :class:`Document` is a title and a list of :class:`Section` objects; a section holds blocks
 (:class:`Paragraph`, :class:`Table`, :class:`Figure`, :class:`Callout`, :class:`Code`,
-:class:`Bullets`, :class:`Cards`, :class:`Subsection`). Text inside a block is *rich*: a tuple
-of plain strings and :class:`Span` objects with a style (bold, code, a verdict, ok/fail...).
-:mod:`fodesign.report.render_html` and :mod:`fodesign.report.render_md` each walk this model
-and know nothing about claims, checks or scenarios, so a section written once (see
-:mod:`fodesign.report.sections`) appears in both.
+:class:`Math`, :class:`Bullets`, :class:`Cards`, :class:`Subsection`). Text inside a block is
+*rich*: a tuple of plain strings and :class:`Span` objects with a style (bold, code, a
+verdict, ok/fail...). :mod:`fodesign.document.html` and :mod:`fodesign.document.markdown` each
+walk this model and know nothing about claims, checks, scenarios or campaigns, so a section
+written once (e.g. in :mod:`fodesign.report.sections`) appears in both.
 """
 
 from __future__ import annotations
@@ -17,6 +17,11 @@ from dataclasses import dataclass, field
 #: Inline styles a renderer must know: emphasis, code, the claim id anchor, a verdict pill,
 #: status colours, de-emphasis, a line break.
 STYLES = ("b", "i", "code", "cid", "verdict", "ok", "fail", "blow", "muted", "small", "br")
+
+#: The verdict words a ``verdict`` span or a card may carry, with their style class (in the
+#: order counts are shown); any other word is styled as the last.
+VERDICT_CLASS = {"holds": "holds", "refuted": "refuted", "not reproduced": "notrep",
+                 "not checkable": "notchk"}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -80,8 +85,10 @@ class Paragraph:
 class Table:
     """Rows of rich cells under a header; ``numeric`` columns are right-aligned.
 
-    ``wide`` columns (HTML: the claim and evidence columns) get more room; ``kind`` is a
-    hint for styling (``"claims"``).
+    ``kind`` is a hint for styling (``"claims"``); ``column_kinds`` maps a column to a CSS
+    class (``"claim"``, ``"ev"``). ``folded``, when given, holds one rich text per row, shown
+    folded under the row's first cell (HTML: ``<details>``, so the row stays one line until
+    opened; Markdown: a list below the table, one item per row).
     """
 
     head: tuple[Rich, ...]
@@ -90,6 +97,12 @@ class Table:
     caption: Rich = ()
     kind: str = ""
     column_kinds: tuple[tuple[int, str], ...] = ()
+    folded: tuple[Rich, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.folded and len(self.folded) != len(self.rows):
+            raise ValueError(f"folded: expected one entry per row ({len(self.rows)}), got "
+                             f"{len(self.folded)}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -113,10 +126,19 @@ class Callout:
 
 @dataclass(frozen=True)
 class Code:
-    """Preformatted text (a matrix, a LaTeX equation); ``label`` is shown above it."""
+    """Preformatted text (a matrix, a command); ``label`` is shown above it."""
 
     text: str
     language: str = ""
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class Math:
+    """A displayed equation: math-mode LaTeX without delimiters (HTML: MathML; Markdown: a
+    ``$$`` block); ``label`` is shown above it (e.g. the paper's equation number)."""
+
+    latex: str
     label: str = ""
 
 
@@ -152,7 +174,7 @@ class Subsection:
     collapsible: str | None = None
 
 
-Block = Paragraph | Table | Figure | Callout | Code | Bullets | Cards | Subsection
+Block = Paragraph | Table | Figure | Callout | Code | Math | Bullets | Cards | Subsection
 
 
 @dataclass(frozen=True)
@@ -168,7 +190,7 @@ class Section:
 
 @dataclass(frozen=True)
 class Document:
-    """The whole report: title, header lines, sections in order, footer."""
+    """A whole page: title, header lines, sections in order, footer."""
 
     title: str
     header: tuple[Rich, ...]

@@ -1,8 +1,10 @@
-"""The report as one self-contained HTML page (figures as base64 PNG, no external resources).
+"""A document as one self-contained HTML page (figures as base64 PNG, no external resources).
 
-A thin renderer: it walks a :class:`fodesign.report.document.Document` and knows nothing about
-claims, checks or scenarios. Every text is escaped; equations are shown as their LaTeX source in
-``<pre>`` blocks (no script, no CDN), so the file opens offline in any browser.
+A thin renderer: it walks a :class:`fodesign.document.Document` and knows nothing about
+claims, checks, scenarios or campaigns. Every text is escaped; equations (:class:`Math`) are
+converted to MathML by ``latex2mathml`` (rendered natively by browsers: no script, no CDN), so
+the file opens offline in any browser. A table's folded rows are ``<details>`` in the row's
+first cell: one line per row until opened.
 """
 
 from __future__ import annotations
@@ -10,13 +12,15 @@ from __future__ import annotations
 import base64
 import html
 
-from fodesign.report.document import (
+from fodesign.document.model import (
+    VERDICT_CLASS,
     Bullets,
     Callout,
     Cards,
     Code,
     Document,
     Figure,
+    Math,
     Paragraph,
     Rich,
     Section,
@@ -24,7 +28,6 @@ from fodesign.report.document import (
     Subsection,
     Table,
 )
-from fodesign.report.fmt import VERDICT_CLASS
 
 CSS = """
 :root { --fg:#1f2328; --muted:#59636e; --line:#d1d9e0; --bg:#ffffff; --soft:#f6f8fa;
@@ -40,7 +43,7 @@ header.top { background: linear-gradient(120deg, #0b3d6e, #0b5cad); color:#fff;
 header.top .inner { max-width:1220px; margin:0 auto; padding:0 28px; }
 header.top h1 { margin:0 0 6px; font-size: 26px; font-weight:650; letter-spacing:.2px; }
 header.top p { margin: 2px 0; color:#dbe8f6; font-size:14px; }
-h2 { font-size: 21px; margin: 38px 0 10px; padding-bottom: 6px;
+h2 { font-size: 21px; margin: 30px 0 10px; padding-bottom: 6px;
   border-bottom: 2px solid var(--line); }
 h3 { font-size: 17px; margin: 24px 0 8px; }
 p, li { max-width: 78em; }
@@ -68,7 +71,17 @@ td.ev { color: var(--muted); font-size: 12.5px; min-width: 20em; }
 td.claim { min-width: 15em; max-width: 21em; }
 .cid { display:block; font-family: ui-monospace, SFMono-Regular, Menlo, Consolas, monospace;
   font-size:12px; color: var(--accent); font-weight:600; }
-table.claims td.ev { width: 42%; }
+table.claims { table-layout: fixed; }
+table.claims th, table.claims td { white-space: nowrap; overflow: hidden;
+  text-overflow: ellipsis; }
+table.claims th.claim { width: 36%; } table.claims th.verdict { width: 9.8em; }
+table.claims td.claim summary { overflow: hidden; text-overflow: ellipsis; white-space: nowrap;
+  font-weight: 400; }
+table.claims .cid { display: inline; margin-right: 4px; }
+table.claims .fold { white-space: normal; color: var(--muted); font-size: 12.5px;
+  padding: 4px 0 2px 14px; }
+table.claims details { margin: 0; }
+table.claims details[open] summary { white-space: normal; }
 .pill { display:inline-block; padding: 1px 9px; border-radius: 999px; font-size: 12.5px;
   font-weight: 600; white-space: nowrap; }
 .pill.holds { color: var(--holds); background: var(--holds-bg); }
@@ -88,6 +101,7 @@ pre { background: var(--soft); border:1px solid var(--line); border-radius:6px; 
   overflow-x:auto; font-size: 12px; line-height:1.4; margin: 4px 0 10px; white-space: pre-wrap;
   word-break: break-word; }
 .eqlabel { font-weight:600; font-size: 13px; }
+.math { overflow-x: auto; padding: 4px 0 10px; font-size: 15px; }
 details { margin: 6px 0 12px; } summary { cursor: pointer; font-weight: 600; }
 blockquote { margin: 0; padding: 0 0 0 10px; border-left: 3px solid var(--line);
   color: var(--fg); }
@@ -132,13 +146,28 @@ def _table(t: Table) -> str:
         attr = f' class="{col[k]}"' if k in col else ""
         return f"<{tag}{attr}>{inline(c)}</{tag}>"
 
+    def row(r: tuple[Rich, ...], fold: Rich | None) -> str:
+        cells = [cell("td", k, c) for k, c in enumerate(r)]
+        if fold is not None:  # the first cell becomes the summary line of its details
+            attr = f' class="{col[0]}"' if 0 in col else ""
+            cells[0] = (f"<td{attr}><details><summary>{inline(r[0])}</summary>"
+                        f'<div class="fold">{inline(fold)}</div></details></td>')  # fmt: skip
+        return "<tr>" + "".join(cells) + "</tr>"
+
     th = "".join(cell("th", k, h) for k, h in enumerate(t.head))
-    body = "".join("<tr>" + "".join(cell("td", k, c) for k, c in enumerate(r)) + "</tr>"
-                   for r in t.rows)  # fmt: skip
+    folds = t.folded or (None,) * len(t.rows)
+    body = "".join(row(r, f) for r, f in zip(t.rows, folds, strict=True))
     cap = f"<div class='small'>{inline(t.caption)}</div>" if t.caption else ""
     return (
         f'{cap}<table class="{e(t.kind)}"><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>'
     )
+
+
+def mathml(latex: str) -> str:
+    """Math-mode LaTeX as a display MathML element (``latex2mathml``; no script needed)."""
+    from latex2mathml.converter import convert
+
+    return convert(latex, display="block")
 
 
 def _figure(f: Figure) -> str:
@@ -187,6 +216,9 @@ def block(x) -> str:
     if isinstance(x, Code):
         label = f'<span class="eqlabel">{e(x.label)}</span>' if x.label else ""
         return f'<div class="eq">{label}<pre>{e(x.text)}</pre></div>'
+    if isinstance(x, Math):
+        label = f'<span class="eqlabel">{e(x.label)}</span>' if x.label else ""
+        return f'<div class="eq">{label}<div class="math">{mathml(x.latex)}</div></div>'
     if isinstance(x, Bullets):
         return "<ul class='small'>" + "".join(f"<li>{inline(i)}</li>" for i in x.items) + "</ul>"
     if isinstance(x, Cards):
