@@ -1,16 +1,18 @@
-"""The verification report: claims, one document model, two thin renderers.
+"""The verification report: claims, sections of one document, figures.
 
 - :mod:`~fodesign.report.build`: :func:`build_report` (stages: certificates, simulations,
   leaders, timing, claims, figures) and :func:`write_report` (staged, atomic);
 - :mod:`~fodesign.report.claims` and :mod:`~fodesign.report.evaluators`: every claim of the
   paper as a :class:`ClaimSpec` and its measured :class:`Claim`;
-- :mod:`~fodesign.document`: the document model (sections, paragraphs, tables,
-  figures, call-outs, code), rendered by :mod:`~fodesign.document.html` and
-  :mod:`~fodesign.document.markdown`;
+- :mod:`fodesign.document` (the foundation, shared with the campaign summary): the document
+  model (sections, paragraphs, tables, figures, call-outs, code, equations), rendered by
+  :mod:`fodesign.document.html` and :mod:`fodesign.document.markdown`;
 - :mod:`~fodesign.report.sections`: the section registry :data:`SECTIONS` (one registration
   per section, shown in both renderers);
 - :mod:`~fodesign.report.relations`: which scenarios a report shows together (from data);
-- :mod:`~fodesign.report.figures`: plots of a simulated run (matplotlib Figures, no pyplot).
+- :mod:`~fodesign.report.figures`: plots of simulated runs (``runs``), of the fair comparison
+  (``fair``), the report's figure set with captions (``catalog``); matplotlib Figures, no
+  pyplot.
 """
 
 from __future__ import annotations

@@ -300,7 +300,7 @@ def build_report(
         whole command's (the fair comparison included), not only this function's (issue 21).
     """
     from fodesign.report.claims import ClaimInputs, evaluate_claims
-    from fodesign.report.report_figures import report_figures
+    from fodesign.report.figures.catalog import report_figures
     from fodesign.report.tables import comparison_rows, metric_definitions
 
     validate_options(t_end=t_end, scaling_horizon=scaling_horizon)
@@ -331,7 +331,7 @@ def build_report(
     stage("figures")
     figures = tuple(report_figures(scenarios, results, comparison, chaos, scaling))
     if fair_comparison is not None:
-        from fodesign.report.fair_figures import fair_figures
+        from fodesign.report.figures.fair import fair_figures
 
         figures += tuple(fair_figures(fair_comparison))
     report = Report(

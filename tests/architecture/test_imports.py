@@ -3,7 +3,7 @@ inside functions), and the weight of a light import.
 
 Packages: fodesign's subsystems (``fodesign.<name>`` and its submodules), ``lmi`` and
 ``codegen``; ``core`` is the foundation every layer may use (errors, options, registry, atomic
-writes, versions).
+writes, versions, the document model and its renderers).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-CORE = {"errors", "options", "registry", "atomic", "versions", "compiler"}
+CORE = {"errors", "options", "registry", "atomic", "versions", "compiler", "document"}
 PACKAGES = (
     "scenario", "graph", "symbolic", "fde", "simulation", "metrics", "baselines", "check",
     "compare", "report", "cli", "codegen", "lmi", "sweep", "tune",

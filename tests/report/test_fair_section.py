@@ -19,7 +19,7 @@ from fodesign.document.html import render_html
 from fodesign.document.markdown import render_markdown
 from fodesign.report import build
 from fodesign.report.claims import Claim, ClaimInputs, ScenarioOutcome, claim_specs
-from fodesign.report.fair_figures import fair_figures, plot_fair_samples
+from fodesign.report.figures.fair import fair_figures, plot_fair_samples
 from fodesign.report.jsonify import clean
 from fodesign.report.sections import SECTIONS
 from fodesign.scenario import load_scenario
@@ -274,7 +274,7 @@ def test_build_report_carries_the_fair_comparison_end_to_end(tmp_path):
 
 
 def test_tuning_curves_share_one_axis_and_mark_the_stopping_points():
-    from fodesign.report.fair_figures import plot_tuning_curves
+    from fodesign.report.figures.fair import plot_tuning_curves
 
     fair = _fair(pid_wins_overshoot=False)
     per = fair["tuned"]["repaired"]

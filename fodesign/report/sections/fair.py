@@ -23,7 +23,7 @@ from fodesign.document import (
     rich,
     status,
 )
-from fodesign.report.fair_figures import SECTION_PREFIX, label
+from fodesign.report.figures.fair import SECTION_PREFIX, label
 from fodesign.report.fmt import num, seconds
 from fodesign.report.sections.registry import SECTIONS
 

@@ -5,7 +5,7 @@ the held-out evaluation seeds (quartiles, whiskers at 1.5 IQR, every seed a dot)
 up (``null`` in ``fair_comparison["samples"]``) and runs that never met the band (``+inf``) have
 no position on the axis: they are drawn as markers above the boxes with their count, so nothing
 is dropped silently (the paired tests rank them worst, :mod:`fodesign.compare.stats`).
-Matplotlib Figures made directly, never through pyplot (as :mod:`fodesign.report.figures`).
+Matplotlib Figures made directly, never through pyplot (as :mod:`fodesign.report.figures.runs`).
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ import numpy as np
 from matplotlib.figure import Figure as MplFigure
 
 from fodesign.document import Figure
-from fodesign.report import figures as fg
 from fodesign.report import paper
 from fodesign.report.evaluators_fair import BASELINES, as_float
+from fodesign.report.figures import helpers as fg
 
 #: Section key of a scenario's fair-comparison figures in ``Report.figures``.
 SECTION_PREFIX = "fair:"

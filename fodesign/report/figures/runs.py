@@ -1,14 +1,12 @@
-"""Figures of a simulated run (matplotlib), each written as PNG and SVG.
+"""Figures of simulated runs (matplotlib), each a detached Figure a report can place or restyle.
 
 The figures mirror section 5.2: follower states per component against the leaders (Figs.
 5-10, with the projection of the leaders' hull shaded), control inputs (Fig. 11), the global
-observer error ``||Ytil(t)||`` of (13) (Fig. 14), and the adaptive gains of (15). Functions take
-a :class:`fodesign.simulation.Trajectory` and return a matplotlib Figure, so a report can place
-or restyle them; :func:`write_simulation_figures` writes the standard set.
-
-Figures are :class:`matplotlib.figure.Figure` objects made directly, never through pyplot: they
-render with the Agg canvas on ``savefig`` and need no backend switch (importing this module
-changes no global matplotlib state).
+observer error ``||Ytil(t)||`` of (13) (Fig. 14), the adaptive gains of (15); and across runs:
+containment errors of several controllers, metric bars beside Table 3 (Fig. 15), runtime
+against the number of agents (Figs. 12-13), the leaders' divergence. Functions take a
+:class:`fodesign.simulation.Trajectory` (or the report's typed results) and return a matplotlib
+Figure; :func:`write_simulation_figures` writes the standard set of one run.
 """
 
 from __future__ import annotations
@@ -16,41 +14,42 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
-#: Plots keep at most this many samples per line (evenly strided), so SVGs stay small.
-MAX_POINTS = 4000
+from fodesign.report.figures.helpers import (
+    CONTROLLER_COLORS,
+    MAX_POINTS,
+    save_figure,
+    stride,
+    subplots,
+)
 
-
-def _subplots(
-    nrows: int = 1,
-    ncols: int = 1,
-    *,
-    figsize: tuple[float, float],
-    layout: str = "constrained",
-    **kw,
-):
-    """``pyplot.subplots`` without pyplot: a detached Figure and its axes."""
-    fig = Figure(figsize=figsize, layout=layout)
-    return fig, fig.subplots(nrows, ncols, **kw)
+#: Line styles of the leaders, in order (black, each its own dash pattern).
+LEADER_STYLES = ("--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3)))
 
 
-def _stride(traj) -> slice:
-    return slice(None, None, max(1, int(np.ceil(len(traj.t) / MAX_POINTS))))
+def shown_fault_windows(traj) -> list[tuple[float, float]]:
+    """The fault windows ``(start, end)`` of a run clipped to its record ``[t0, t_last]``: the
+    grey spans its plots shade (empty for a fault-free run or a record that ends before the
+    first fault)."""
+    t0, t1 = float(traj.t[0]), float(traj.t[-1])
+    sc = traj.scenario
+    if sc is None or not traj.options.get("faults", True):
+        return []
+    spans = sorted({(w.start, w.end) for f in sc.followers for w in f.faults})
+    return [(max(a, t0), min(b, t1)) for a, b in spans if a < t1 and b > t0]
 
 
 def _decorate(ax, traj) -> None:
-    """Shade the fault windows and mark a blow-up."""
+    """Shade the fault windows within the record and mark a blow-up (a red dotted line, the
+    axis extended a little past the record's end so the line is not hidden by the frame)."""
     t0, t1 = float(traj.t[0]), float(traj.t[-1])
-    sc = traj.scenario
-    if sc is not None and traj.options.get("faults", True):
-        spans = {(w.start, w.end) for f in sc.followers for w in f.faults}
-        for a, b in sorted(spans):
-            if a < t1:
-                ax.axvspan(a, min(b, t1), color="0.9", zorder=0, lw=0)
+    for a, b in shown_fault_windows(traj):
+        ax.axvspan(a, b, color="0.9", zorder=0, lw=0)
+    right = t1 if t1 > t0 else t0 + 1.0
     if traj.blowup is not None:
-        ax.axvline(traj.blowup.t, color="red", ls=":", lw=1)
-    ax.set_xlim(t0, t1 if t1 > t0 else t0 + 1.0)
+        ax.axvline(traj.blowup.t, color="red", ls=":", lw=1.2)
+        right = max(right, traj.blowup.t) + 0.02 * (right - t0)
+    ax.set_xlim(t0, right)
     ax.grid(True, lw=0.3, alpha=0.5)
 
 
@@ -65,7 +64,7 @@ def plot_follower_states(traj, component: int):
     lay = traj.layout
     if not 0 <= component < lay.n_state:
         raise ValueError(f"component: expected 0..{lay.n_state - 1}, got {component!r}")
-    fig, ax = _subplots(figsize=(8, 4.2), layout="constrained")
+    fig, ax = subplots(figsize=(8, 4.2), layout="constrained")
     _draw_follower_states(ax, traj, component)
     ax.set_title(_title(traj, f"component {component + 1}"), fontsize=9)
     ax.legend(fontsize=7, ncol=2, loc="best")
@@ -73,15 +72,17 @@ def plot_follower_states(traj, component: int):
 
 
 def _draw_follower_states(ax, traj, component: int) -> None:
-    """Leaders' hull band, leaders (dashed) and followers of one component on ``ax``."""
+    """Leaders' hull band, leaders (black, one dash pattern each: :data:`LEADER_STYLES`) and
+    followers of one component on ``ax``."""
     lay = traj.layout
-    sl = _stride(traj)
+    sl = stride(traj)
     t = traj.t[sl]
     F, L = traj.followers[sl, :, component], traj.leaders[sl, :, component]
     ax.fill_between(t, L.min(axis=1), L.max(axis=1), color="tab:blue", alpha=0.12,
                     label="leaders' hull (projection)")  # fmt: skip
     for k, nm in enumerate(lay.leader_names):
-        ax.plot(t, L[:, k], color="k", ls="--", lw=1.0, label=nm)
+        ls = LEADER_STYLES[k % len(LEADER_STYLES)]
+        ax.plot(t, L[:, k], color="k", ls=ls, lw=1.1, label=nm)
     for i, nm in enumerate(lay.follower_names):
         ax.plot(t, F[:, i], lw=1.0, label=nm)
     ax.set_xlabel("t [s]")
@@ -93,8 +94,8 @@ def plot_observer_error(traj):
     """Global observer error ``||Ytil(t)||`` of (13) (log scale); None for a baseline."""
     if traj.observer_error is None:
         return None
-    sl = _stride(traj)
-    fig, ax = _subplots(figsize=(8, 3.6), layout="constrained")
+    sl = stride(traj)
+    fig, ax = subplots(figsize=(8, 3.6), layout="constrained")
     err = np.asarray(traj.observer_error[sl])
     ax.semilogy(traj.t[sl], np.where(err > 0, err, np.nan), lw=1.0)
     ax.set_xlabel("t [s]")
@@ -107,8 +108,8 @@ def plot_observer_error(traj):
 def plot_controls(traj):
     """Commanded inputs ``u_i(t)`` (9), one panel per component."""
     lay = traj.layout
-    sl = _stride(traj)
-    fig, axes = _subplots(lay.n_state, 1, figsize=(8, 2.2 * lay.n_state), sharex=True,
+    sl = stride(traj)
+    fig, axes = subplots(lay.n_state, 1, figsize=(8, 2.2 * lay.n_state), sharex=True,
                              layout="constrained", squeeze=False)  # fmt: skip
     for k, ax in enumerate(axes[:, 0]):
         for i, nm in enumerate(lay.follower_names):
@@ -127,14 +128,14 @@ def plot_adaptive_gains(traj):
     if not traj.proposed:
         return None
     lay = traj.layout
-    sl = _stride(traj)
+    sl = stride(traj)
     panels = [
         (r"$\hat\beta_i$", traj.beta), (r"$\hat\mu_i$", traj.mu), (r"$\hat N_i$", traj.n_hat),
         (r"$\hat M_i$", traj.m_hat),
         (r"$\|\hat\Xi_{l,i}\|_F$", np.sqrt((traj.xi_lower**2).sum(axis=(2, 3)))),
         (r"$\|\hat\Xi_{r,i}\|_F$", np.sqrt((traj.xi_upper**2).sum(axis=(2, 3)))),
     ]  # fmt: skip
-    fig, axes = _subplots(3, 2, figsize=(9, 7), sharex=True, layout="constrained")
+    fig, axes = subplots(3, 2, figsize=(9, 7), sharex=True, layout="constrained")
     for ax, (label, val) in zip(axes.ravel(), panels, strict=True):
         for i, nm in enumerate(lay.follower_names):
             ax.plot(traj.t[sl], val[sl, i], lw=0.9, label=nm)
@@ -145,16 +146,6 @@ def plot_adaptive_gains(traj):
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     return fig
-
-
-def save_figure(fig, out_dir: str | Path, stem: str) -> list[Path]:
-    """Write ``fig`` as ``stem.png`` and ``stem.svg`` in ``out_dir``; closes it."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / f"{stem}.png", out / f"{stem}.svg"]
-    fig.savefig(paths[0], dpi=130)
-    fig.savefig(paths[1])
-    return paths
 
 
 def write_simulation_figures(traj, out_dir: str | Path) -> list[Path]:
@@ -177,22 +168,6 @@ def write_simulation_figures(traj, out_dir: str | Path) -> list[Path]:
     return written
 
 
-# ----------------------------------------------------------------------------- report figures
-#: One colour per controller of the comparison (canonical ids), and for the paper's values.
-CONTROLLER_COLORS = {"symbolic": "tab:blue", "pid": "tab:orange", "type1": "tab:green",
-                     "paper": "0.55"}  # fmt: skip
-
-
-def render_figure(fig, *, dpi: int = 130) -> tuple[bytes, bytes]:
-    """``fig`` as PNG and SVG bytes (for embedding); closes it."""
-    import io
-
-    png, svg = io.BytesIO(), io.BytesIO()
-    fig.savefig(png, format="png", dpi=dpi)
-    fig.savefig(svg, format="svg")
-    return png.getvalue(), svg.getvalue()
-
-
 def plot_states_panels(traj, *, zoom: float = 2.0):
     """All state components of the followers against the leaders' hull, one panel each
     (Figs. 5-7 without faults, 8-10 with faults, in one figure).
@@ -204,7 +179,7 @@ def plot_states_panels(traj, *, zoom: float = 2.0):
     t_last = float(traj.t[-1])
     zoomed = zoom > 0 and t_last > 5 * zoom
     cols = 2 if zoomed else 1
-    fig, axes = _subplots(lay.n_state, cols, figsize=(11 if zoomed else 8, 2.4 * lay.n_state),
+    fig, axes = subplots(lay.n_state, cols, figsize=(11 if zoomed else 8, 2.4 * lay.n_state),
                              sharex="col", layout="constrained", squeeze=False,
                              gridspec_kw={"width_ratios": [1, 2.2] if zoomed else [1]})  # fmt: skip
     for k in range(lay.n_state):
@@ -234,10 +209,10 @@ def plot_containment_errors(runs, *, band: float | None = None):
     ``runs``: sequence of ``(label, trajectory, controller id)``; a blow-up ends its line with
     a cross; the line is dotted for a fault-free run.
     """
-    fig, ax = _subplots(figsize=(8, 3.8), layout="constrained")
+    fig, ax = subplots(figsize=(8, 3.8), layout="constrained")
     t_max = 0.0
     for label, traj, controller in runs:
-        sl = _stride(traj)
+        sl = stride(traj)
         err = traj.containment_error.max(axis=1)[sl]
         color = CONTROLLER_COLORS.get(controller)
         ls = "-" if traj.options.get("faults", True) else ":"
@@ -265,7 +240,7 @@ def plot_metric_bars(rows, columns, *, title: str = ""):
     ``columns``: (key, header, unit).
     A run that blew up has no bar of its own: a red cross marks it.
     """
-    fig, axes = _subplots(1, len(columns), figsize=(3.4 * len(columns), 3.9),
+    fig, axes = subplots(1, len(columns), figsize=(3.4 * len(columns), 3.9),
                              layout="constrained", squeeze=False)  # fmt: skip
     short = {"type-1 fuzzy": "type-1"}
     labels = [f"{short.get(r.controller, r.controller)}\n"
@@ -316,7 +291,7 @@ def plot_runtime_scaling(sweep):
     q = np.asarray(sweep.followers, dtype=float)
     wall = np.asarray(sweep.wall_time, dtype=float)
     fit = sweep.fit
-    fig, (ax, aq) = _subplots(1, 2, figsize=(10, 3.9), layout="constrained")
+    fig, (ax, aq) = subplots(1, 2, figsize=(10, 3.9), layout="constrained")
     ax.loglog(q, wall, "o", color="tab:blue", label="measured (solver)")
     qq = np.geomspace(q.min(), q.max(), 60)
     line = fit.slope * qq + fit.intercept
@@ -361,7 +336,7 @@ def plot_runtime_scaling(sweep):
 def plot_leader_divergence(results):
     """``ln |delta(t)|`` of nearby leader trajectories, one panel per order (chaos test)."""
     results = [r for r in results if r is not None]
-    fig, axes = _subplots(1, len(results), figsize=(4.6 * len(results), 3.6),
+    fig, axes = subplots(1, len(results), figsize=(4.6 * len(results), 3.6),
                              layout="constrained", squeeze=False)  # fmt: skip
     for ax, res in zip(axes[0], results, strict=True):
         st = max(1, int(np.ceil(len(res.t) / MAX_POINTS)))

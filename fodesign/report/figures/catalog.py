@@ -7,14 +7,36 @@
 from __future__ import annotations
 
 from fodesign.document import Figure
-from fodesign.report import figures as fg
+from fodesign.report.figures import helpers as hp
+from fodesign.report.figures import runs as fg
 
 
 def _make(stem: str, title: str, caption: str, fig) -> Figure | None:
     if fig is None:
         return None
-    png, svg = fg.render_figure(fig)
+    png, svg = hp.render_figure(fig)
     return Figure(stem, title, caption, png, svg)
+
+
+def states_caption(traj, figs: str) -> str:
+    """The caption of a states figure, promising only what the plotted record shows: the grey
+    fault window where the record reaches it (else when the fault would start), the red line
+    of a blow-up."""
+    text = ("Followers' states (solid) against the leaders (black, one dash pattern each) and "
+            "the projection of their hull (band)")  # fmt: skip
+    shown = fg.shown_fault_windows(traj)
+    sc = traj.scenario
+    planned = sorted({(w.start, w.end) for f in sc.followers for w in f.faults}) if sc else []
+    if shown:
+        text += "; grey: fault window " + ", ".join(f"[{a:.3g}, {b:.3g}] s" for a, b in shown)
+    elif planned and traj.options.get("faults", True):
+        a, b = planned[0]
+        text += (f"; no fault window is shaded: the fault on [{a:g}, {b:g}] s starts after "
+                 f"this record ends (t = {float(traj.t[-1]):.3g} s)")  # fmt: skip
+    text += f". {figs} of the paper."
+    if traj.blowup is not None:
+        text += f" The run stops at the blow-up at t = {traj.blowup.t:.3g} s (red dotted line)."
+    return text
 
 
 def _run_figures(sc, results, rows) -> list[Figure | None]:
@@ -28,15 +50,18 @@ def _run_figures(sc, results, rows) -> list[Figure | None]:
     n = sc.name
     if rf is None or rn is None:
         return []
-    out = [_make(f"{n}_states_faults", f"{n}: states with faults",
-                 "Followers' states (solid) against the leaders (dashed) and the projection of "
-                 "their hull (band); grey: fault window. Figs. 8-10 of the paper."
-                 + (" The run stops at the blow-up (red dotted line)." if rf.traj.blowup else ""),
-                 fg.plot_states_panels(rf.traj))]  # fmt: skip
+    out = [
+        _make(
+            f"{n}_states_faults",
+            f"{n}: states with faults",
+            states_caption(rf.traj, "Figs. 8-10"),
+            fg.plot_states_panels(rf.traj),
+        )
+    ]
     if rf.traj.blowup is None or rn.traj.blowup is None:
         out += [
             _make(f"{n}_states_no_faults", f"{n}: states without faults",
-                  "As above, fault-free run. Figs. 5-7 of the paper.",
+                  states_caption(rn.traj, "Figs. 5-7"),
                   fg.plot_states_panels(rn.traj)),
             _make(f"{n}_controls", f"{n}: control inputs",
                   "Commanded inputs u_i of (9), with faults (Fig. 11).", fg.plot_controls(rf.traj)),
