@@ -1,21 +1,19 @@
 """The campaign report: ``DIR/summary.html`` (self-contained) and ``DIR/summary.md``.
 
-One list of blocks (headings, paragraphs, tables, figures) rendered twice: HTML with figures
-as base64 PNG and escaped text (opens offline), Markdown with figures linked from
-``DIR/figures/``. Contents: success rate with a Wilson 95 % interval, status counts, metric
-distributions (histogram and ECDF), maps over two grid axes (success rate and the campaign's
-metric), and the worst cases, each written to ``DIR/cases/case-NNNNNN.yaml`` with the
-``fodesign simulate`` command that reproduces it alone.
+One :class:`fodesign.document.Document` (the report's model, from the foundation) rendered by
+its two renderers: HTML with figures as base64 PNG and escaped text (opens offline), Markdown
+with figures linked from ``DIR/figures/``. Contents: the cases that ran (of the campaign's),
+success rate with a Wilson 95 % interval, status counts, metric distributions (histogram and
+ECDF), maps over two grid axes (success rate and the campaign's metric), and the worst cases,
+each written to ``DIR/cases/case-NNNNNN.yaml`` with the ``fodesign simulate`` command that
+reproduces it alone.
 """
 
 from __future__ import annotations
 
-import base64
-import html
 import io
 import math
 import shlex
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +21,18 @@ import pandas as pd
 import yaml
 
 from fodesign.atomic import write_bytes, write_text
+from fodesign.document import (
+    Document,
+    Figure,
+    Paragraph,
+    Rich,
+    Section,
+    Table,
+    code,
+    render_html,
+    render_markdown,
+    rich,
+)
 from fodesign.metrics import BAND
 from fodesign.sweep.draw import apply, base_data, case_at
 from fodesign.sweep.spec import Campaign
@@ -50,50 +60,56 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     return lo, hi
 
 
-@dataclass(frozen=True)
-class Block:
-    """``kind`` in heading, text, table, figure, code; ``data`` as the kind needs."""
-
-    kind: str
-    data: object
-
-
 def _fmt(x: object) -> str:
     if isinstance(x, float | np.floating):
         return "–" if math.isnan(x) else ("inf" if math.isinf(x) else f"{x:.4g}")
     return str(x)
 
 
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return buf.getvalue()
+def _cells(*values: object) -> tuple[Rich, ...]:
+    """Table cells from plain values (numbers formatted, ``fodesign ...`` commands as code)."""
+    return tuple((code(v),) if str(v).startswith("fodesign ") else (_fmt(v),) for v in values)
 
 
-def _distribution_figure(ok: pd.DataFrame) -> bytes | None:
-    import matplotlib
+def _figure(stem: str, title: str, caption: str, fig) -> Figure:
+    png, svg = io.BytesIO(), io.BytesIO()
+    fig.savefig(png, format="png", dpi=110, bbox_inches="tight")
+    fig.savefig(svg, format="svg", bbox_inches="tight")
+    return Figure(stem, title, caption, png.getvalue(), svg.getvalue())
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+def distribution_plot(ok: pd.DataFrame):
+    """Histogram (count axis with whole-number ticks) and ECDF of every shown metric, as a
+    matplotlib Figure (None: no finite value to show)."""
+    from matplotlib.figure import Figure as MplFigure
+    from matplotlib.ticker import MaxNLocator
 
     cols = [m for m in SHOWN if m in ok and np.isfinite(ok[m].to_numpy(float)).any()]
     if not cols:
         return None
-    fig, axes = plt.subplots(2, len(cols), figsize=(3.2 * len(cols), 5.2), squeeze=False)
+    fig = MplFigure(figsize=(3.2 * len(cols), 5.2), layout="constrained")
+    axes = fig.subplots(2, len(cols), squeeze=False)
     for k, m in enumerate(cols):
         x = ok[m].to_numpy(float)
         x = np.sort(x[np.isfinite(x)])
         axes[0, k].hist(x, bins=min(30, max(5, len(x) // 3)), color="#0b5cad")
+        axes[0, k].yaxis.set_major_locator(MaxNLocator(integer=True))  # counts: no 0.5 ticks
         axes[0, k].set_title(m, fontsize=9)
         axes[1, k].step(x, np.arange(1, len(x) + 1) / len(x), where="post", color="#b3261e")
         axes[1, k].set_ylim(0, 1.02)
         axes[1, k].set_xlabel(m, fontsize=8)
     axes[0, 0].set_ylabel("cases")
     axes[1, 0].set_ylabel("ECDF")
-    return _png(fig)
+    return fig
+
+
+def _distribution_figure(ok: pd.DataFrame) -> Figure | None:
+    fig = distribution_plot(ok)
+    if fig is None:
+        return None
+    return _figure("distributions", "Metric distributions",
+                   "Histograms (top, cases per bin) and ECDFs (bottom) of the completed cases.",
+                   fig)  # fmt: skip
 
 
 def _map_arrays(df: pd.DataFrame, camp: Campaign) -> tuple | None:
@@ -116,12 +132,12 @@ def _map_arrays(df: pd.DataFrame, camp: Campaign) -> tuple | None:
     return pa, va, pb, vb, rate, med
 
 
-def _grid_tables(df: pd.DataFrame, camp: Campaign) -> list[Block]:
+def _grid_tables(df: pd.DataFrame, camp: Campaign) -> Section:
     """Per grid axis: success rate (Wilson 95 %) and median metric at each value, the other
     axes and the draws pooled."""
     shape = tuple(len(v) for _, v in camp.grid)
     idx = np.unravel_index(df["case"].to_numpy() // camp.cases, shape)
-    out = [Block("heading", "Grid axes")]
+    tables = []
     for axis, (path, values) in enumerate(camp.grid):
         rows = []
         for k, v in enumerate(values):
@@ -129,23 +145,21 @@ def _grid_tables(df: pd.DataFrame, camp: Campaign) -> list[Block]:
             n, ok = len(sel), int(sel["success"].sum())
             lo, hi = wilson(ok, n)
             vals = sel.loc[sel["status"] == "ok", camp.metric].to_numpy(float)
-            rows.append([_fmt(v), n, f"{ok / n:.0%}" if n else "–",
-                         f"[{lo:.0%}, {hi:.0%}]" if n else "–",
-                         int((sel["status"] == "blowup").sum()),
-                         float(np.median(vals)) if vals.size else math.nan])  # fmt: skip
-        out.append(Block("table", ([path, "cases", "success", "Wilson 95 %", "blow-ups",
-                                    f"median {camp.metric}"], rows)))  # fmt: skip
-    return out
+            rows.append(_cells(v, n, f"{ok / n:.0%}" if n else "–",
+                               f"[{lo:.0%}, {hi:.0%}]" if n else "–",
+                               int((sel["status"] == "blowup").sum()),
+                               float(np.median(vals)) if vals.size else math.nan))  # fmt: skip
+        head = _cells(path, "cases", "success", "Wilson 95 %", "blow-ups", f"median {camp.metric}")
+        tables.append(Table(head, tuple(rows), numeric=frozenset({1, 4, 5})))
+    return Section("grid", "Grid axes", tuple(tables))
 
 
-def _map_figure(arrays) -> bytes:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def _map_figure(arrays, metric: str) -> Figure:
+    from matplotlib.figure import Figure as MplFigure
 
     pa, va, pb, vb, rate, med = arrays
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig = MplFigure(figsize=(11, 4.2), layout="constrained")
+    axes = fig.subplots(1, 2)
     for ax, z, title, cmap in (
         (axes[0], rate, "success rate", "RdYlGn"),
         (axes[1], med, "median metric (ok cases)", "viridis"),
@@ -158,7 +172,9 @@ def _map_figure(arrays) -> bytes:
         ax.set_ylabel(pa)
         ax.set_title(title, fontsize=10)
         fig.colorbar(im, ax=ax)
-    return _png(fig)
+    return _figure("map", f"success rate and {metric}",
+                   f"Left: success rate per cell; right: median {metric} of the completed "
+                   "cases (other grid axes and draws pooled).", fig)  # fmt: skip
 
 
 def worst_cases(df: pd.DataFrame, camp: Campaign) -> pd.DataFrame:
@@ -187,24 +203,34 @@ def reproduce(camp: Campaign, case: int, out: Path) -> str:
     return shlex.join(parts + ([] if camp.faults else ["--no-faults"]))
 
 
-def blocks(camp: Campaign, df: pd.DataFrame, out: Path) -> tuple[list[Block], dict]:
-    """The summary's blocks and its figures ``{stem: png}``."""
+def document(camp: Campaign, df: pd.DataFrame, out: Path) -> Document:
+    """The summary of the cases that ran (``df``, one row per case) as a document.
+
+    Counts are of the rows of ``df``: a run stopped by ``max_cases`` says so, and how many of
+    the campaign's cases it ran.
+    """
     n = len(df)
     k = int(df["success"].sum())
     lo, hi = wilson(k, n)
     counts = df["status"].value_counts().to_dict()
-    B = [Block("heading", f"Campaign {camp.name}: {n} cases on {camp.base}"),
-         Block("text", camp.description or ""),
-         Block("text", f"Controller {camp.controller}, method {camp.method}, h = {camp.step:g} s, "
-                       f"T = {camp.t_end:g} s, faults {'on' if camp.faults else 'off'}, seed "
-                       f"{camp.seed}, {camp.cases} draws x {camp.n_cells} grid cells."),
-         Block("heading", "Success rate"),
-         Block("text", f"Success = completed without blow-up and final containment error "
+    planned = camp.n_cases
+    grid = f"{camp.cases} draws x {camp.n_cells} grid cells"
+    if n >= planned:
+        ran = f"{n} cases ran: all of the campaign's {grid}"
+    else:  # a prefix of the campaign (max_cases)
+        ran = f"{n} of the campaign's {planned} cases ran (the first {n} of {grid}: max_cases)"
+    header = (rich(camp.description or ""),
+              rich(f"Controller {camp.controller}, method {camp.method}, h = {camp.step:g} s, "
+                   f"T = {camp.t_end:g} s, faults {'on' if camp.faults else 'off'}, seed "
+                   f"{camp.seed}; {ran}."))  # fmt: skip
+    success = Section("success", "Success rate", (
+        Paragraph(rich(f"Success = completed without blow-up and final containment error "
                        f"max_i dist(s_i, Co{{v_k}}) <= {BAND:g} (eqs. (11)-(12)): {k} of {n} = "
-                       f"{k / n:.1%}, Wilson 95 % interval [{lo:.1%}, {hi:.1%}]."),
-         Block("table", (["status", "cases"], [[s, counts.get(s, 0)]
-                                               for s in ("ok", "blowup", "error")]))]  # fmt: skip
-    figs: dict[str, bytes] = {}
+                       f"{k / n:.1%}, Wilson 95 % interval [{lo:.1%}, {hi:.1%}].")),
+        Table(_cells("status", "cases"),
+              tuple(_cells(s, counts.get(s, 0)) for s in ("ok", "blowup", "error")),
+              numeric=frozenset({1}))))  # fmt: skip
+    sections = [success]
     ok = df[df["status"] == "ok"]
     if len(ok):
         rows = []
@@ -212,114 +238,42 @@ def blocks(camp: Campaign, df: pd.DataFrame, out: Path) -> tuple[list[Block], di
             x = ok[m].to_numpy(float)
             f = x[np.isfinite(x)]
             q = np.percentile(f, [0, 50, 95, 100]) if f.size else [math.nan] * 4
-            rows.append([m, f.size, len(x) - f.size, *q])
-        B += [Block("heading", "Metric distributions (completed cases)"),
-              Block("table", (["metric", "finite", "inf/nan", "min", "median", "p95", "max"],
-                              rows))]  # fmt: skip
-        png = _distribution_figure(ok)
-        if png is not None:
-            figs["distributions"] = png
-            B.append(Block("figure", ("distributions", "Histograms (top) and ECDFs (bottom)")))
+            rows.append(_cells(m, f.size, len(x) - f.size, *q))
+        head = _cells("metric", "finite", "inf/nan", "min", "median", "p95", "max")
+        blocks: list = [Table(head, tuple(rows), numeric=frozenset(range(1, 7)))]
+        fig = _distribution_figure(ok)
+        if fig is not None:
+            blocks.append(fig)
+        sections.append(Section("metrics", "Metric distributions (completed cases)",
+                                tuple(blocks)))  # fmt: skip
     if camp.grid:
-        B += _grid_tables(df, camp)
+        sections.append(_grid_tables(df, camp))
     arrays = _map_arrays(df, camp)
     if arrays is not None:
         pa, va, pb, vb, rate, med = arrays
-        figs["map"] = _map_figure(arrays)
-        B += [Block("heading", f"Map over {pa} x {pb}"),
-              Block("text", f"Left: success rate per cell; right: median {camp.metric} of the "
-                            "completed cases (other grid axes and draws pooled)."),
-              Block("figure", ("map", f"success rate and {camp.metric}")),
-              Block("table", ([f"{pa} \\ {pb}", *map(_fmt, vb)],
-                              [[_fmt(va[a]), *(f"{rate[a, b]:.0%}" if np.isfinite(rate[a, b])
-                                               else "–" for b in range(len(vb)))]
-                               for a in range(len(va))]))]  # fmt: skip
+        table = Table(_cells(f"{pa} \\ {pb}", *vb),
+                      tuple(_cells(va[a], *(f"{rate[a, b]:.0%}" if np.isfinite(rate[a, b])
+                                            else "–" for b in range(len(vb))))
+                            for a in range(len(va))))  # fmt: skip
+        sections.append(Section("map", f"Map over {pa} x {pb}",
+                                (_map_figure(arrays, camp.metric), table)))  # fmt: skip
     worst = worst_cases(df, camp)
     if len(worst):
-        B.append(Block("heading", f"Worst {len(worst)} cases"))
-        rows = []
-        for _, r in worst.iterrows():
-            cmd = reproduce(camp, int(r["case"]), out)
-            rows.append(
-                [
-                    int(r["case"]),
-                    r["status"],
-                    _fmt(r["blowup_time"]),
-                    _fmt(r[camp.metric]),
-                    str(r.get("message", ""))[:120],
-                    cmd,
-                ]
-            )
-        B.append(Block("table", (["case", "status", "blow-up t", camp.metric, "message",
-                                  "reproduce"], rows)))  # fmt: skip
-    return B, figs
-
-
-def render_markdown(B: list[Block]) -> str:
-    """The blocks as Markdown (figures linked from ``figures/``)."""
-    L = []
-    for b in B:
-        if b.kind == "heading":
-            L.append(("# " if not L else "## ") + str(b.data) + "\n")
-        elif b.kind == "text" and b.data:
-            L.append(str(b.data) + "\n")
-        elif b.kind == "figure":
-            stem, cap = b.data
-            L.append(f"![{cap}](figures/{stem}.png)\n")
-        elif b.kind == "table":
-            head, rows = b.data
-            cell = [[_fmt(c).replace("|", "\\|") for c in r] for r in rows]
-            L.append("\n".join(["| " + " | ".join(map(str, head)) + " |",
-                                "|" + "---|" * len(head)]
-                               + ["| " + " | ".join(r) + " |" for r in cell]) + "\n")  # fmt: skip
-    return "\n".join(L)
-
-
-CSS = ("body{font:15px/1.5 system-ui,sans-serif;max-width:1200px;margin:0 auto;padding:0 24px "
-       "48px;color:#1f2328}table{border-collapse:collapse;margin:8px 0 16px;font-size:13px}"
-       "th,td{border-bottom:1px solid #d1d9e0;padding:5px 8px;text-align:left;vertical-align:"
-       "top}th{background:#f6f8fa}td code{font-size:12px;word-break:break-all}img{max-width:"
-       "100%}")  # fmt: skip
-
-
-def render_html(B: list[Block], figs: dict[str, bytes]) -> str:
-    """The blocks as one self-contained HTML page."""
-    e = html.escape
-    title = next((str(b.data) for b in B if b.kind == "heading"), "campaign")
-    L = [
-        f"<!doctype html><html lang=en><meta charset=utf-8><title>{e(title)}</title>"
-        f"<style>{CSS}</style><body>"
-    ]
-    first = True
-    for b in B:
-        if b.kind == "heading":
-            L.append(f"<h{1 if first else 2}>{e(str(b.data))}</h{1 if first else 2}>")
-            first = False
-        elif b.kind == "text" and b.data:
-            L.append(f"<p>{e(str(b.data))}</p>")
-        elif b.kind == "figure":
-            stem, cap = b.data
-            data = base64.b64encode(figs[stem]).decode("ascii")
-            L.append(
-                f'<figure><img alt="{e(cap)}" src="data:image/png;base64,{data}">'
-                f"<figcaption>{e(cap)}</figcaption></figure>"
-            )
-        elif b.kind == "table":
-            head, rows = b.data
-            L.append("<table><tr>" + "".join(f"<th>{e(str(h))}</th>" for h in head) + "</tr>")
-            for r in rows:
-                tds = [f"<td><code>{e(_fmt(c))}</code></td>" if str(c).startswith("fodesign ")
-                       else f"<td>{e(_fmt(c))}</td>" for c in r]  # fmt: skip
-                L.append("<tr>" + "".join(tds) + "</tr>")
-            L.append("</table>")
-    return "\n".join(L) + "\n</body></html>\n"
+        rows = [_cells(int(r["case"]), r["status"], r["blowup_time"], r[camp.metric],
+                       str(r.get("message", ""))[:120], reproduce(camp, int(r["case"]), out))
+                for _, r in worst.iterrows()]  # fmt: skip
+        sections.append(Section("worst", f"Worst {len(worst)} cases", (
+            Table(_cells("case", "status", "blow-up t", camp.metric, "message", "reproduce"),
+                  tuple(rows), numeric=frozenset({0, 2, 3})),)))  # fmt: skip
+    return Document(f"Campaign {camp.name}: {n} cases on {camp.base}", header, tuple(sections))
 
 
 def write_summary(camp: Campaign, df: pd.DataFrame, out: str | Path) -> None:
     """Write ``summary.html``, ``summary.md``, ``figures/*.png`` and the worst cases' files."""
     out = Path(out)
-    B, figs = blocks(camp, df, out)
-    for stem, png in figs.items():
-        write_bytes(out / "figures" / f"{stem}.png", png)
-    write_text(out / "summary.md", render_markdown(B))
-    write_text(out / "summary.html", render_html(B, figs))
+    doc = document(camp, df, out)
+    for sec in doc.sections:
+        for fig in (x for x in sec.blocks if isinstance(x, Figure)):
+            write_bytes(out / "figures" / f"{fig.stem}.png", fig.png)
+    write_text(out / "summary.md", render_markdown(doc))
+    write_text(out / "summary.html", render_html(doc))

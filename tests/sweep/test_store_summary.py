@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from html import unescape
 
 import numpy as np
 import pandas as pd
@@ -105,7 +106,8 @@ def test_reproduce_writes_the_case_scenario(tiny, tmp_path):
 
 
 def test_map_over_two_grid_axes(tmp_path):
-    from fodesign.sweep.summary import _map_arrays, blocks
+    from fodesign.document import Figure
+    from fodesign.sweep.summary import _map_arrays, document
     from tests.sweep.conftest import write_campaign
 
     path = write_campaign(
@@ -139,9 +141,77 @@ def test_map_over_two_grid_axes(tmp_path):
             assert len(sel) == 2
             assert rate[a, b] == sel["success"].mean()
             assert med[a, b] == np.median(sel["rmse_after_transient"])
-    B, figs = blocks(camp, df, tmp_path)
+    doc = document(camp, df, tmp_path)
+    figs = {x.stem: x for sec in doc.sections for x in sec.blocks if isinstance(x, Figure)}
     assert set(figs) == {"distributions", "map"}
-    assert figs["map"][:8] == b"\x89PNG\r\n\x1a\n"
+    assert figs["map"].png[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _rows(camp, n: int, *, seed: int = 0) -> pd.DataFrame:
+    """``n`` completed cases of ``camp`` with random metrics (the campaign's first ``n``)."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for i in range(n):
+        c = case_at(camp, i)
+        rows.append({"case": i, "draw": c.draw, "seed": 0, **c.parameters, "status": "ok",
+                     "success": True, "rmse_after_transient": float(rng.random()),
+                     "final_error": float(rng.random()), "blowup_time": math.nan})  # fmt: skip
+    return frame(rows)
+
+
+def test_summary_counts_the_cases_that_ran(tmp_path):
+    """A run stopped after 6 of 200 draws says 6 ran, in both renderings (issue 24)."""
+    from fodesign.sweep.summary import write_summary
+    from tests.sweep.conftest import write_campaign
+
+    path = write_campaign(tmp_path, """
+        name: prefix
+        base: repaired
+        t_end: 0.2
+        step: 0.002
+        cases: 200
+    """)  # fmt: skip
+    camp = load_campaign(path)
+    write_summary(camp, _rows(camp, 6), tmp_path / "out")
+    md = (tmp_path / "out" / "summary.md").read_text()
+    page = unescape((tmp_path / "out" / "summary.html").read_text())
+    for text in (md, page):
+        assert "6 of the campaign's 200 cases ran" in text
+        assert "Campaign prefix: 6 cases on repaired" in text
+    assert "6 of 6 = 100.0%" in md
+    write_summary(camp, _rows(camp, 200), tmp_path / "all")
+    assert "200 cases ran: all of the campaign's" in (tmp_path / "all" / "summary.md").read_text()
+
+
+def test_histogram_count_axis_has_whole_number_ticks():
+    """Three cases: matplotlib's default count ticks would be 0.5 apart; the summary's are
+    whole numbers."""
+    from fodesign.sweep.summary import distribution_plot
+
+    ok = pd.DataFrame({"rmse_after_transient": [0.1, 0.2, 0.25], "final_error": [1.0, 2.0, 4.0]})
+    fig = distribution_plot(ok)
+    fig.canvas.draw()
+    hist_axes = fig.axes[:2]  # the top row: one histogram per metric
+    assert [ax.get_title() for ax in hist_axes] == ["rmse_after_transient", "final_error"]
+    for ax in hist_axes:
+        lo, hi = ax.get_ylim()
+        ticks = [y for y in ax.get_yticks() if lo <= y <= hi]
+        assert len(ticks) >= 2 and all(float(y).is_integer() for y in ticks), ticks
+
+
+def test_summary_is_one_document_rendered_by_the_report_renderers(tmp_path):
+    from fodesign.document import Document, render_html
+    from fodesign.sweep.summary import document
+    from tests.sweep.conftest import write_campaign
+
+    path = write_campaign(tmp_path, "name: doc\nbase: repaired\nt_end: 0.2\nstep: 0.002\n"
+                                    "cases: 4\n")  # fmt: skip
+    camp = load_campaign(path)
+    doc = document(camp, _rows(camp, 4), tmp_path)
+    assert isinstance(doc, Document)
+    assert [s.id for s in doc.sections][:2] == ["success", "metrics"]
+    html = render_html(doc)
+    assert html.startswith("<!DOCTYPE html>") and 'src="http' not in html
 
 
 def test_save_every_keeps_at_most_the_samples():
