@@ -68,6 +68,62 @@ def screenshot(
     return png
 
 
+#: Script added to a copy of the page by :func:`element_boxes`: the bounding boxes of every
+#: element matching each selector, written into the DOM that ``--dump-dom`` prints.
+_BOXES_JS = """<script>
+window.addEventListener('load', () => {
+  const sel = %s, out = {};
+  for (const s of sel) {
+    out[s] = Array.from(document.querySelectorAll(s)).map(e => {
+      const r = e.getBoundingClientRect();
+      return {top: r.top + window.scrollY, bottom: r.bottom + window.scrollY,
+              left: r.left, right: r.right, height: r.height,
+              text: (e.innerText || '').slice(0, 80)};
+    });
+  }
+  const pre = document.createElement('pre');
+  pre.id = 'fodesign-boxes';
+  pre.textContent = JSON.stringify(out);
+  document.body.appendChild(pre);
+});
+</script>"""
+
+
+def element_boxes(
+    html: Path,
+    selectors: list[str],
+    *,
+    width: int = 1400,
+    height: int = 900,
+    chromium: str | None = None,
+    timeout: float = 120.0,
+) -> dict[str, list[dict]]:
+    """Page coordinates (CSS px) of the elements matching each CSS selector, laid out by
+    headless Chromium in a ``width`` x ``height`` window: ``{selector: [{top, bottom, left,
+    right, height, text}, ...]}``. The page is copied with a small script appended (the
+    report itself has none) and read back with ``--dump-dom``."""
+    import json
+    import re
+
+    exe = chromium or find_chromium()
+    if exe is None:
+        raise FileNotFoundError("chromium: expected a Chromium binary on PATH, got none")
+    text = Path(html).read_text(encoding="utf-8")
+    script = _BOXES_JS % json.dumps(selectors)
+    with tempfile.TemporaryDirectory(prefix="fodesign-chromium-") as tmp:
+        page = Path(tmp) / "page.html"
+        page.write_text(text.replace("</body>", script + "</body>", 1), encoding="utf-8")
+        cmd = [exe, *FLAGS, f"--user-data-dir={tmp}/profile", f"--window-size={width},{height}",
+               "--virtual-time-budget=10000", "--dump-dom", page.as_uri()]  # fmt: skip
+        proc = subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=timeout)
+    m = re.search(r'<pre id="fodesign-boxes">(.*?)</pre>', proc.stdout, re.S)
+    if m is None:
+        raise RuntimeError("chromium: expected the element boxes in the dumped DOM, got none")
+    import html as _html
+
+    return json.loads(_html.unescape(m.group(1)))
+
+
 def pixel_std(png: Path) -> float:
     """Standard deviation of the screenshot's pixel values (0 for a blank image)."""
     import matplotlib.image as mpimg

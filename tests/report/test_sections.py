@@ -171,6 +171,7 @@ def test_both_renderers_walk_every_block_and_escape_user_text():
         Code,
         Document,
         Figure,
+        Math,
         Subsection,
         b,
         code,
@@ -188,6 +189,12 @@ def test_both_renderers_walk_every_block_and_escape_user_text():
         Cards((Card("3", "holds", "holds"), Card("ok", "check", "ok"))),
         Subsection(("inner",), (Paragraph(("deep",)),), "closed"),
         Figure("stem", "A title", "A caption", b"\x89PNG fake", b"<svg/>"),
+        Math(r"\frac{a}{b} + \mathcal{D}^{0.9} x", "(4)"),
+        Table(
+            (("claim",), ("v",)),
+            (((b("c1"),), ("1",)), (("c2",), ("2",))),
+            folded=((evil,), ("why 2",)),
+        ),
     )
     doc = Document("T", (("head",),), (Section("s", "S", blocks, toc="S"),), ("foot",))
     html, md = render_html(doc), render_markdown(doc)
@@ -197,6 +204,16 @@ def test_both_renderers_walk_every_block_and_escape_user_text():
     assert "| a\\|b |" in md and "x\\|y" in md  # a pipe cannot break the Markdown table
     assert "**bold**" in md and "**holds**" in md and "```latex\nE = mc^2\n```" in md
     assert "![A title](figures/stem.png)" in md and "### inner" in md and "- two" in md
+    # an equation: MathML in the page (no LaTeX source left), $$ LaTeX in the Markdown
+    assert "<mfrac>" in html and "\\frac" not in html and "$$\n\\frac{a}{b}" in md
+    # folded rows: one <tr> each, the fold escaped inside <details> of the first cell
+    assert (
+        '<tr><td><details><summary><b>c1</b></summary><div class="fold">'
+        "&lt;script&gt;x|y&lt;/script&gt;</div></details></td><td>1</td></tr>"
+    ) in html
+    assert "- c2: why 2" in md
+    with pytest.raises(ValueError):
+        Table((("a",),), ((("1",),),), folded=(("x",), ("y",)))
     with pytest.raises(ValueError):
         Span("x", "blink")
 
