@@ -490,7 +490,7 @@ def containment_metrics(
 def trajectory_metrics(
     traj,
     *,
-    faults: bool,
+    faults: bool | None = None,
     band: float = BAND,
     transient: float = TRANSIENT,
     hull_weights: np.ndarray | None = None,
@@ -510,13 +510,27 @@ def trajectory_metrics(
     ----------
     traj : fodesign.Trajectory
         A run that did not blow up.
-    faults : bool
-        Whether the run applied the scenario's actuator faults (4).
+    faults : bool, optional
+        Whether the run applied the scenario's actuator faults (4); by default what the
+        trajectory records (``traj.faults``, from ``simulate(..., faults=...)``). Given, it
+        overrides the record (e.g. to read a fault-free run in the faulty run's windows).
     band, transient : float
         As in :func:`containment_metrics`.
     hull_weights : (Q, R) array, optional
         xi = -Omega1^-1 Omega2 (Lemma 6), for the observers' true error.
+
+    Raises
+    ------
+    ScenarioError
+        ``faults`` not given and not recorded by the trajectory.
     """
+    if faults is None:
+        faults = getattr(traj, "faults", None)
+        if not isinstance(faults, bool):
+            from fodesign.errors import ScenarioError
+
+            raise ScenarioError("faults", "expected True or False (the trajectory does not "
+                                "record whether it ran with faults), got None")  # fmt: skip
     t, F, L = traj.t, traj.followers, traj.leaders
     schedule = fault_window(traj.scenario) if traj.scenario is not None else None
     m = containment_metrics(t, F, L, band=band, transient=transient, schedule=schedule,

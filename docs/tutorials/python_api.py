@@ -48,11 +48,12 @@ print(traj.t.shape, traj.y.shape, traj.controller, "blow-up:", traj.blowup)
 print("containment error at t = 1 s:", traj.containment_error[-1].round(3))
 
 # %% [markdown]
-# **metrics** ([`trajectory_metrics`][fodesign.metrics.trajectory_metrics]): say whether the
-# run applied the faults (`simulate(faults=...)`, default `True`).
+# **metrics** ([`trajectory_metrics`][fodesign.metrics.trajectory_metrics]): the trajectory
+# records whether the run applied the faults (`traj.faults`, from `simulate(faults=...)`);
+# `faults=` overrides it.
 
 # %%
-m = fodesign.trajectory_metrics(traj, faults=True)
+m = fodesign.trajectory_metrics(traj)
 {k: m[k] for k in ("rmse", "final_error", "max_abs_u", "control_effort")}
 
 # %%

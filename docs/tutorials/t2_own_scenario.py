@@ -117,7 +117,7 @@ assert result.verdict.ok
 # %%
 traj = fodesign.simulate(scenario)
 assert traj.blowup is None
-metrics = fodesign.trajectory_metrics(traj, faults=True)
+metrics = fodesign.trajectory_metrics(traj)  # the run's faults, as it recorded them
 for key in ("rmse", "rmse_after_transient", "settling_time", "final_error", "max_abs_u"):
     print(f"{key:22s} {metrics[key]}")
 print("final distance to the hull per follower:", traj.containment_error[-1].round(4))

@@ -156,6 +156,23 @@ class CheckResult:
         return (f"CheckResult({self.scenario_name!r}: {head}, {len(v.warnings)} warnings, "
                 f"{len(v.not_computable)} not computable)")  # fmt: skip
 
+    def _repr_html_(self) -> str:
+        """A small table for a notebook: the verdict and each failure (at most 10 listed)."""
+        from fodesign.document.html import html_table
+
+        v = self.verdict
+        rows: list[tuple[str, object]] = [
+            ("scenario", self.scenario_name),
+            ("verdict", "conditions hold" if v.ok else f"{len(v.failures)} failing"),
+        ]
+        rows += [("failure", f) for f in v.failures[:10]]
+        if len(v.failures) > 10:
+            rows.append(("failure", f"... and {len(v.failures) - 10} more"))
+        rows += [("warnings", len(v.warnings)),
+                 ("not computable", ", ".join(n.item for n in v.not_computable) or "none"),
+                 ("followers audited", len(self.followers))]  # fmt: skip
+        return html_table(f"CheckResult {self.scenario_name}", rows)
+
     def follower(self, name: str) -> FollowerAudit:
         """The audit of follower ``name`` (KeyError if there is none)."""
         for f in self.followers:

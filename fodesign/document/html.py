@@ -237,6 +237,14 @@ def _section(s: Section) -> str:
     return head + "".join(block(b) for b in s.blocks)
 
 
+def html_table(title: str, rows: list[tuple[str, object]]) -> str:
+    """A small two-column table (every text escaped): the ``_repr_html_`` of fodesign's
+    objects in a notebook (Scenario, CheckResult, Campaign, Trajectory)."""
+    cell = "style='text-align:left'"
+    body = "".join(f"<tr><th {cell}>{e(k)}</th><td {cell}>{e(v)}</td></tr>" for k, v in rows)
+    return f"<table><caption {cell}><b>{e(title)}</b></caption>{body}</table>"
+
+
 def render_html(doc: Document) -> str:
     """The whole document as one HTML page (string)."""
     nav = "".join(f'<a href="#{e(s.id)}">{e(s.toc)}</a>' for s in doc.sections if s.toc)

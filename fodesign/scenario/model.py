@@ -285,6 +285,28 @@ class Scenario:
                 f"leaders, n = {self.n_state}, {len(self.edges)} edges, {self.fuzzy.n_rules} "
                 f"rules, sha256 {self.hash[:12]})")  # fmt: skip
 
+    def _repr_html_(self) -> str:
+        """A small table for a notebook: name, agents, orders, topology, faults, run options."""
+        from fodesign.document.html import html_table
+
+        orders = sorted({a.order for a in self.leaders} | {f.order for f in self.followers})
+        faults = sorted({(w.start, w.end, w.effectiveness) for f in self.followers
+                         for w in f.faults})  # fmt: skip
+        sim = self.simulation
+        return html_table(f"Scenario {self.name}", [
+            ("description", self.description),
+            ("agents", f"{self.n_followers} followers, {self.n_leaders} leaders, "
+                       f"{self.n_state} states each"),
+            ("fractional orders", ", ".join(f"{a:g}" for a in orders)),
+            ("topology", f"{len(self.edges)} edges" + ("" if self.topology is None else
+                                                       f", {len(self.modes)} modes")),
+            ("fuzzy rules", self.fuzzy.n_rules),
+            ("actuator faults", "; ".join(f"[{a:g}, {b:g}] s, effectiveness {e:g}"
+                                          for a, b, e in faults) or "none"),
+            ("simulation", f"T = {sim.t_end:g} s, h = {sim.step:g} s, {sim.method}"),
+            ("sha256", self.hash[:16] + "…"),
+        ])  # fmt: skip
+
     @property
     def modes(self) -> tuple[TopologyMode, ...]:
         """The topology's modes; a fixed-graph scenario has one, ``"fixed"``, with ``edges``."""

@@ -128,6 +128,13 @@ class Trajectory:
 
     # -- views ---------------------------------------------------------------------------------
     @property
+    def faults(self) -> bool | None:
+        """Whether the run applied the scenario's actuator faults (4) (``options["faults"]``;
+        None for a record that does not say)."""
+        f = self.options.get("faults")
+        return f if isinstance(f, bool) else None
+
+    @property
     def proposed(self) -> bool:
         """True for the paper's controller (observer and adaptive states in ``y``); False for a
         baseline (its run records ``options["baseline"]``; it may have no states at all)."""
@@ -220,22 +227,40 @@ class Trajectory:
         return containment_rows(self.layout, self.y)
 
     # -- persistence ---------------------------------------------------------------------------
-    def metadata(self) -> dict:
-        """What :meth:`save` records besides the arrays."""
+    @property
+    def metadata(self) -> Metadata:
+        """What :meth:`save` records besides the arrays (a dict; an attribute like its
+        siblings, and still callable as the former method, ``traj.metadata()``)."""
         sc = self.scenario
-        return {
-            "format": TRAJECTORY_FORMAT,
-            "controller": self.controller,
-            "options": self.options,
-            "wall_time": self.wall_time,
-            "layout": _layout_dict(self.layout),
-            "state_names": list(self.state_names),
-            "blowup": None if self.blowup is None else _blowup_dict(self.blowup),
-            "scenario_name": None if sc is None else sc.name,
-            "scenario_source": None if sc is None else sc.source,
-            "scenario_hash": None if sc is None else sc.hash,
-            "versions": package_versions(),
-        }
+        return Metadata(
+            {
+                "format": TRAJECTORY_FORMAT,
+                "controller": self.controller,
+                "options": self.options,
+                "wall_time": self.wall_time,
+                "layout": _layout_dict(self.layout),
+                "state_names": list(self.state_names),
+                "blowup": None if self.blowup is None else _blowup_dict(self.blowup),
+                "scenario_name": None if sc is None else sc.name,
+                "scenario_source": None if sc is None else sc.source,
+                "scenario_hash": None if sc is None else sc.hash,
+                "versions": package_versions(),
+            }
+        )
+
+    def _repr_html_(self) -> str:
+        """A small table for a notebook: controller, scenario, size, horizon, outcome."""
+        sc = self.scenario
+        end = "completed" if self.blowup is None else self.blowup.message
+        from fodesign.document.html import html_table
+
+        return html_table("Trajectory", [
+            ("controller", self.controller), ("scenario", "—" if sc is None else sc.name),
+            ("rows x states", f"{len(self.t)} x {self.y.shape[1]}"),
+            ("t", f"[0, {float(self.t[-1]):g}] s, h = {self.options.get('step', '?')}"),
+            ("faults", {True: "on", False: "off", None: "not recorded"}[self.faults]),
+            ("outcome", end), ("solver wall time", f"{self.wall_time:.3g} s"),
+        ])  # fmt: skip
 
     def save(self, path: str | Path) -> Path:
         """Write ``t``, ``y``, ``controls``, ``observer_error`` and the metadata to ``.npz``.
@@ -251,12 +276,20 @@ class Trajectory:
                 path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
             )
         arrays = {"t": self.t, "y": self.y, "controls": self.controls,
-                  "meta": np.array(json.dumps(self.metadata(), allow_nan=True))}  # fmt: skip
+                  "meta": np.array(json.dumps(self.metadata, allow_nan=True))}  # fmt: skip
         if self.observer_error is not None:
             arrays["observer_error"] = self.observer_error
         buf = io.BytesIO()
         np.savez(buf, **arrays)
         return write_bytes(path, buf.getvalue())
+
+
+class Metadata(dict):
+    """The metadata of a trajectory: a plain dict, also callable (returns itself) so code
+    written for the former method ``traj.metadata()`` keeps working."""
+
+    def __call__(self) -> Metadata:
+        return self
 
 
 def _blowup_dict(b: BlowUpRecord) -> dict:

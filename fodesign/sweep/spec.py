@@ -105,6 +105,21 @@ class Campaign:
                 f"{self.t_end:g} s, h = {self.step:g}, {self.controller}, {self.history}/"
                 f"{self.engine})")  # fmt: skip
 
+    def _repr_html_(self) -> str:
+        """A small table for a notebook: size, what varies, the run options."""
+        from fodesign.document.html import html_table
+
+        return html_table(f"Campaign {self.name}", [
+            ("base", self.base),
+            ("cases", f"{self.n_cases} = {self.cases} draws x {self.n_cells} grid cells"),
+            ("varied", ", ".join(f"{p} ({d.kind})" for p, d in self.vary) or "nothing"),
+            ("grid", ", ".join(f"{p} ({len(v)} values)" for p, v in self.grid) or "none"),
+            ("run", f"{self.controller}, T = {self.t_end:g} s, h = {self.step:g} s, "
+                    f"{self.method}, faults {'on' if self.faults else 'off'}, seed {self.seed}"),
+            ("engine", f"{self.history}/{self.engine}"),
+            ("summary", f"metric {self.metric}, worst {self.worst}"),
+        ])  # fmt: skip
+
     @property
     def n_cells(self) -> int:
         """Grid cells (1 without a grid)."""

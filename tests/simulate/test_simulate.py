@@ -125,7 +125,7 @@ def test_save_load_roundtrip_and_observer_error(paper, symbolic_run, tmp_path):
     assert back.layout == symbolic_run.layout and back.controller == "symbolic"
     assert back.options["step"] == 1e-3 and back.options["method"] == "pece"
     assert back.scenario.hash == paper.hash and back.scenario.source == paper.source
-    meta = back.metadata()
+    meta = back.metadata
     assert meta["versions"] == package_versions()  # the one version collector
     assert meta["versions"]["casadi"] == ca.__version__
     # ||Ytil|| of (13) straight from the saved states, Laplacian built here from the edges
