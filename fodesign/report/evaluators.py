@@ -278,7 +278,7 @@ def perf(
     return evaluate
 
 
-#: How each performance metric is measured, for the evidence column.
+#: How each performance metric is measured, for the evidence (folded under the claim).
 HOW = {
     "rmse": "time-weighted RMSE (trapezoid on the full grid) of dist(s_i, Co{{v_k}}) over all "
             "followers and the whole record (t >= {transient} s: {rmse_after_transient})",
