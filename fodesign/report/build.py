@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fodesign.check import CheckResult
+from fodesign.document import Figure
 from fodesign.options import positive_options
 from fodesign.report.claims import Claim
-from fodesign.report.document import Figure
 from fodesign.report.jsonify import chaos_json, clean
 from fodesign.report.tables import ComparisonRow, MetricDefinition
 from fodesign.report.timing import QUICK_HORIZON, QUICK_SIZES, SIZES, RuntimeScaling, UpdateTiming
@@ -300,7 +300,7 @@ def build_report(
         whole command's (the fair comparison included), not only this function's (issue 21).
     """
     from fodesign.report.claims import ClaimInputs, evaluate_claims
-    from fodesign.report.report_figures import report_figures
+    from fodesign.report.figures.catalog import report_figures
     from fodesign.report.tables import comparison_rows, metric_definitions
 
     validate_options(t_end=t_end, scaling_horizon=scaling_horizon)
@@ -331,7 +331,7 @@ def build_report(
     stage("figures")
     figures = tuple(report_figures(scenarios, results, comparison, chaos, scaling))
     if fair_comparison is not None:
-        from fodesign.report.fair_figures import fair_figures
+        from fodesign.report.figures.fair import fair_figures
 
         figures += tuple(fair_figures(fair_comparison))
     report = Report(
@@ -430,8 +430,8 @@ def write_report(report: Report, out_dir: str | Path) -> list[Path]:
     at the end (:func:`fodesign.atomic.staged_directory`), so a failure leaves nothing behind.
     """
     from fodesign.atomic import staged_directory, write_bytes, write_json
-    from fodesign.report.render_html import render_html
-    from fodesign.report.render_md import render_markdown
+    from fodesign.document.html import render_html
+    from fodesign.document.markdown import render_markdown
     from fodesign.report.sections import build_document
 
     out = Path(out_dir)

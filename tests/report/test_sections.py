@@ -17,7 +17,7 @@ import pytest
 import yaml
 
 from fodesign.cli import main
-from fodesign.report.document import Callout, Paragraph, Section, Span, Table
+from fodesign.document import Callout, Paragraph, Section, Span, Table
 from fodesign.report.sections import SECTIONS
 from fodesign.scenario import scenario_text
 from fodesign.scenario.load import parse_yaml
@@ -163,7 +163,7 @@ def test_figures_need_no_pyplot_and_no_backend_switch():
 
 
 def test_both_renderers_walk_every_block_and_escape_user_text():
-    from fodesign.report.document import (
+    from fodesign.document import (
         BR,
         Bullets,
         Card,
@@ -171,12 +171,13 @@ def test_both_renderers_walk_every_block_and_escape_user_text():
         Code,
         Document,
         Figure,
+        Math,
         Subsection,
         b,
         code,
     )
-    from fodesign.report.render_html import render_html
-    from fodesign.report.render_md import render_markdown
+    from fodesign.document.html import render_html
+    from fodesign.document.markdown import render_markdown
 
     evil = "<script>x|y</script>"
     blocks = (
@@ -188,6 +189,12 @@ def test_both_renderers_walk_every_block_and_escape_user_text():
         Cards((Card("3", "holds", "holds"), Card("ok", "check", "ok"))),
         Subsection(("inner",), (Paragraph(("deep",)),), "closed"),
         Figure("stem", "A title", "A caption", b"\x89PNG fake", b"<svg/>"),
+        Math(r"\frac{a}{b} + \mathcal{D}^{0.9} x", "(4)"),
+        Table(
+            (("claim",), ("v",)),
+            (((b("c1"),), ("1",)), (("c2",), ("2",))),
+            folded=((evil,), ("why 2",)),
+        ),
     )
     doc = Document("T", (("head",),), (Section("s", "S", blocks, toc="S"),), ("foot",))
     html, md = render_html(doc), render_markdown(doc)
@@ -197,6 +204,16 @@ def test_both_renderers_walk_every_block_and_escape_user_text():
     assert "| a\\|b |" in md and "x\\|y" in md  # a pipe cannot break the Markdown table
     assert "**bold**" in md and "**holds**" in md and "```latex\nE = mc^2\n```" in md
     assert "![A title](figures/stem.png)" in md and "### inner" in md and "- two" in md
+    # an equation: MathML in the page (no LaTeX source left), $$ LaTeX in the Markdown
+    assert "<mfrac>" in html and "\\frac" not in html and "$$\n\\frac{a}{b}" in md
+    # folded rows: one <tr> each, the fold escaped inside <details> of the first cell
+    assert (
+        '<tr><td><details><summary><b>c1</b></summary><div class="fold">'
+        "&lt;script&gt;x|y&lt;/script&gt;</div></details></td><td>1</td></tr>"
+    ) in html
+    assert "- c2: why 2" in md
+    with pytest.raises(ValueError):
+        Table((("a",),), ((("1",),),), folded=(("x",), ("y",)))
     with pytest.raises(ValueError):
         Span("x", "blink")
 
