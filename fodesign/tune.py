@@ -743,15 +743,23 @@ def tune(
     }  # fmt: skip
 
 
-def objective_of(tuned: dict, *, client=None, workers: int | None = None,
-                 scheduler: str | None = None) -> float:  # fmt: skip
+def objective_of(tuned: dict, *, engine: str | None = None, client=None,
+                 workers: int | None = None, scheduler: str | None = None) -> float:  # fmt: skip
     """A tune file's gains re-evaluated on its tuning seeds: the mean ``J`` (module docstring)
-    the tuner recorded as ``objective_final``, recomputed the same way."""
+    the tuner recorded as ``objective_final``, recomputed the same way.
+
+    ``engine`` (``"python"``, ``"c"``; default the campaign's ``auto``) picks the time loop.
+    The loops agree to rounding, but on the stiff faulted runs rounding grows: the same gains
+    give ``J`` differing by ~4e-4 relative between the loops (measured on ``repaired``'s
+    type-1 file), far below the tuner's ``rtol`` of 1 %.
+    """
     from fodesign.sweep.runner import _client, _close
 
     ctrl = controller_id(tuned["controller"])
     t_end = float(tuned.get("horizon", HORIZON))
     _, _, _, camp = _problem(tuned["scenario"], ctrl, t_end, float(tuned.get("step", STEP)))
+    if engine is not None:
+        camp = dataclasses.replace(camp, engine=engine)
     seeds = _check_seeds(list(tuned["tuning_seeds"]))
     owned = False
     if client is None:
