@@ -32,6 +32,7 @@ short-memory history on it, and the embedded controller's integrator can use the
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -134,8 +135,10 @@ def _check(name: str, value, lo: float, hi: float) -> float:
     return v
 
 
+@functools.lru_cache(maxsize=256)
 def _step_for(beta: float, target: float) -> float:
-    """Largest node step whose discretisation bound is ≤ target (bisection in log step)."""
+    """Largest node step whose discretisation bound is ≤ target (bisection in log step);
+    cached: a campaign's cases ask for the same orders and tolerance every time."""
     lo, hi = 1e-3, 3.0
     for _ in range(60):
         mid = math.sqrt(lo * hi)
@@ -164,20 +167,22 @@ def soe_nodes(alphas, *, dt_min: float, horizon: float, tol: float) -> SoeNodes:
     q = tol / 4.0
     for b in betas:
         step = min(step, _step_for(b, tol / 2.0 - _ROUNDING))
-        u_hi = brentq(lambda u, b=b: math.log(gammaincc(b, u)) - math.log(q), 1e-6, 600.0)
-        u_hi = max(u_hi, 1.0)  # the monotonicity argument needs δ e^x ≥ β
-        if left_bound(b, 1.0) <= q:
-            u_lo = 1.0
-        else:
-            u_lo = math.exp(
-                brentq(
-                    lambda lu, b=b: math.log(left_bound(b, math.exp(lu))) - math.log(q), -200.0, 0.0
-                )
-            )
+        u_lo, u_hi = _range_for(b, q)
         x_lo = min(x_lo, math.log(u_lo / horizon))
         x_hi = max(x_hi, math.log(u_hi / dt_min))
     count = int(math.ceil((x_hi - x_lo) / step)) + 1
     return SoeNodes(x_lo, step, count, dt_min, horizon, tol)
+
+
+@functools.lru_cache(maxsize=256)
+def _range_for(b: float, q: float) -> tuple[float, float]:
+    """``(u_lo, u_hi)``: where the left lumping and the right cut each err by ``q`` (cached)."""
+    u_hi = brentq(lambda u: math.log(gammaincc(b, u)) - math.log(q), 1e-6, 600.0)
+    u_hi = max(u_hi, 1.0)  # the monotonicity argument needs δ e^x ≥ β
+    if left_bound(b, 1.0) <= q:
+        return 1.0, u_hi
+    lu = brentq(lambda lu: math.log(left_bound(b, math.exp(lu))) - math.log(q), -200.0, 0.0)
+    return math.exp(lu), u_hi
 
 
 def kernel_on(nodes: SoeNodes, alpha: float) -> SoeKernel:

@@ -38,6 +38,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -194,11 +195,20 @@ def structure(scenario: Scenario, *, faults: bool) -> Scenario:
 
 def formulation_key(scenario: Scenario, *, faults: bool, extra: object = ()) -> str:
     """SHA-256 (hex) of ``scenario``'s structure (:func:`structure`), ``faults`` and ``extra``
-    (e.g. how the model is built): equal for scenarios that differ in numbers only."""
-    h = hashlib.sha256()
-    _feed(h, (PARAMETERS_VERSION, faults, value_key(extra),
-              value_key(structure(scenario, faults=faults))))  # fmt: skip
-    return h.hexdigest()
+    (e.g. how the model is built): equal for scenarios that differ in numbers only.
+
+    Remembered per scenario object (immutable) while it lives: a case asks several times."""
+    memo = _KEYS.setdefault(scenario, {})
+    ask = (bool(faults), value_key(extra))
+    if ask not in memo:
+        h = hashlib.sha256()
+        _feed(h, (PARAMETERS_VERSION, faults, ask[1],
+                  value_key(structure(scenario, faults=faults))))  # fmt: skip
+        memo[ask] = h.hexdigest()
+    return memo[ask]
+
+
+_KEYS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 @functools.lru_cache(maxsize=65536)
