@@ -79,26 +79,27 @@ class CompiledController:
             fn = getattr(lib, f"{self.prefix}cg_casadi_{suffix}")
             fn.restype, fn.argtypes = ctypes.c_int, []
             if fn() != expected:
-                raise CodegenError(f"{name}: expected casadi {suffix} {expected}, got {fn()}")
+                raise CodegenError(name, f"expected casadi {suffix} {expected}, got {fn()}")
         n_in, n_out = self._ll_fn("n_in")(), self._ll_fn("n_out")()
         if (n_in, n_out) != (len(sizes.input_sizes), len(sizes.output_sizes)):
             raise CodegenError(
-                f"{name}: expected {len(sizes.input_sizes)} inputs and "
-                f"{len(sizes.output_sizes)} outputs, got {n_in} and {n_out}"
+                name,
+                f"expected {len(sizes.input_sizes)} inputs and "
+                f"{len(sizes.output_sizes)} outputs, got {n_in} and {n_out}",
             )
         for kind, expected_sizes in (("in", sizes.input_sizes), ("out", sizes.output_sizes)):
             sp_fn = getattr(lib, f"{name}_sparsity_{kind}")
             sp_fn.restype, sp_fn.argtypes = ctypes.POINTER(_LL), [_LL]
             got = tuple(_dense_nnz(sp_fn(k)) for k in range(len(expected_sizes)))
             if got != tuple(expected_sizes):
-                raise CodegenError(f"{name}: expected {kind}put sizes {expected_sizes}, got {got}")
+                raise CodegenError(name, f"expected {kind}put sizes {expected_sizes}, got {got}")
 
         work = getattr(lib, f"{name}_work")
         work.restype = ctypes.c_int
         work.argtypes = [ctypes.POINTER(_LL)] * 4
         sz = [_LL() for _ in range(4)]
         if work(*(ctypes.byref(v) for v in sz)) != 0:
-            raise CodegenError(f"{name}_work: expected status 0, got an error")
+            raise CodegenError(f"{name}_work", "expected status 0, got an error")
         self.sz_arg, self.sz_res, self.sz_iw, self.sz_w = (int(v.value) for v in sz)
 
         self.input_names = tuple(CONTROLLER_INPUTS)
@@ -162,14 +163,14 @@ class CompiledController:
     def evaluate(self) -> None:
         """Evaluate on :attr:`input_buffer` into :attr:`output_buffer` (no copies)."""
         if self._fn(*self._cargs):
-            raise CodegenError(f"{self.name}: expected status 0 from the generated code")
+            raise CodegenError(self.name, "expected status 0 from the generated code")
 
     def call_into(self, inputs: np.ndarray, outputs: np.ndarray) -> None:
         """Fast path: ``inputs`` (``n_in_total`` floats, inputs concatenated in
         :data:`CONTROLLER_INPUTS` order) -> ``outputs`` (``n_out_total``, preallocated)."""
         np.copyto(self._in, inputs)
         if self._fn(*self._cargs):
-            raise CodegenError(f"{self.name}: expected status 0 from the generated code")
+            raise CodegenError(self.name, "expected status 0 from the generated code")
         np.copyto(outputs, self._out)
 
     def bind(self, inputs: np.ndarray, outputs: np.ndarray) -> Callable[[], None]:
@@ -200,7 +201,7 @@ class CompiledController:
 
         def run() -> None:
             if fn(*cargs):
-                raise CodegenError(f"{name}: expected status 0 from the generated code")
+                raise CodegenError(name, "expected status 0 from the generated code")
 
         run.buffers = (self, inputs, outputs)  # type: ignore[attr-defined]  (the pointers' owners)
         return run

@@ -630,7 +630,7 @@ def build_parser() -> argparse.ArgumentParser:
 MAX_FIELD, MAX_MESSAGE = 100, 280
 
 
-def _one_line(exc: FodesignError) -> str:
+def _one_line(exc: FodesignError | Exception) -> str:
     """``field: message`` on one line, each part capped (the rest summarised by its length)."""
 
     def cap(text: str, limit: int) -> str:
@@ -644,8 +644,10 @@ def _one_line(exc: FodesignError) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``fodesign`` console script; returns the exit code.
 
-    Every error fodesign reports derives from :class:`fodesign.errors.FodesignError` and prints
-    one line with its own exit code; Ctrl-C prints one line and exits 130. Anything else is a
+    Every error fodesign reports derives from :class:`fodesign.errors.FodesignError` (the
+    solver's ``FdeInputError`` and codegen's ``CodegenError`` included) or, from the pure
+    certificate layer, :class:`lmi.errors.LmiError` (exit 2), and prints one line with its own
+    exit code; Ctrl-C prints one line and exits 130. Anything else is a
     bug: one line asking for a report, exit 70, and the traceback only with ``--debug``.
     """
     parser = build_parser()
@@ -662,6 +664,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         return EXIT_OK
     except Exception as exc:  # a bug: say so, and keep the traceback out of the user's way
+        from lmi.errors import LmiError  # lmi's own root (pure); the check layer translates it
+
+        if isinstance(exc, LmiError):  # one that reached here through another stage
+            print(f"fodesign: error: {_one_line(exc)}", file=sys.stderr)
+            return EXIT_INVALID_INPUT
         if getattr(args, "debug", False):
             traceback.print_exc()
         first = str(exc).splitlines()[0][:200] if str(exc) else ""

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from fodesign.atomic import check_output_dir, write_bytes
-from fodesign.errors import OutputPathError
+from fodesign.errors import FodesignError, OutputPathError
 
 #: Environment variable naming the cache directory (default: the platform's user cache dir).
 CACHE_ENV = "FODESIGN_CACHE_DIR"
@@ -35,8 +35,9 @@ SHARED_FLAGS = ("-shared",)
 LIBS = ("-lm",)
 
 
-class CodegenError(RuntimeError):
-    """Generation, compilation or loading of C code failed."""
+class CodegenError(FodesignError, RuntimeError):
+    """Generation, compilation or loading of C code failed; ``field`` names what (exit 2: the
+    compiler or its environment is the user's, a bug in generated code is caught by tests)."""
 
 
 class CompilerNotFoundError(CodegenError, FileNotFoundError):
@@ -49,7 +50,10 @@ class CompileError(CodegenError):
     def __init__(self, command: list[str], stderr: str) -> None:
         self.command = list(command)
         self.stderr = stderr
-        super().__init__(f"C compiler failed: {' '.join(command)}\n{stderr.strip()}")
+        # the first diagnostic line is the message a user sees; str() keeps all of them
+        first = (stderr.strip().splitlines() or ["no diagnostics"])[0]
+        super().__init__("cc", f"expected {command[0]!r} to compile the C source, got: {first}")
+        self.args = (f"C compiler failed: {' '.join(command)}\n{stderr.strip()}",)
 
 
 def cache_root(cache_dir: str | os.PathLike | None = None) -> Path:
@@ -106,7 +110,7 @@ def find_compiler(cc: str | None = None) -> list[str]:
     cmd = shlex.split(spec)
     if not cmd or shutil.which(cmd[0]) is None:
         raise CompilerNotFoundError(
-            f"cc: expected a C compiler on PATH (argument, $CC or 'cc'), got {spec!r}"
+            "cc", f"expected a C compiler on PATH (argument, $CC or 'cc'), got {spec!r}"
         )
     return cmd
 
@@ -118,7 +122,7 @@ def compiler_identity(cmd: Sequence[str]) -> str:
             [*cmd, "--version"], capture_output=True, text=True, timeout=60, check=False
         ).stdout
     except OSError as exc:  # pragma: no cover - find_compiler found it
-        raise CompilerNotFoundError(f"cc: cannot run {cmd!r}: {exc}") from None
+        raise CompilerNotFoundError("cc", f"cannot run {cmd!r}: {exc}") from None
     return out.splitlines()[0] if out else " ".join(cmd)
 
 

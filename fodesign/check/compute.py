@@ -9,10 +9,11 @@ named. An unbounded d̄ or τ̄ is a failed condition, not an error.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -41,6 +42,7 @@ from fodesign.graph import WEIGHT_MAX, WEIGHT_MIN, analyse_topology, build_topol
 from fodesign.options import name as check_name
 from fodesign.scenario.expr import state_symbols, t
 from fodesign.scenario.model import Scenario
+from lmi.errors import LmiError
 from lmi.matignon import matignon  # not lmi.matignon: importing the submodule shadows it
 
 ASSUMPTION1 = "Assumption 1 fails"
@@ -160,6 +162,22 @@ def _fou(scenario: Scenario) -> lmi.FouReport:
     )
 
 
+def lmi_errors_as_scenario_errors(fn: Callable) -> Callable:
+    """``fn`` with :class:`lmi.errors.LmiError` (lmi's own root: it imports nothing of
+    fodesign) re-raised as :class:`~fodesign.errors.ScenarioError` with the same field, so the
+    check layer's callers see one error root."""
+
+    @functools.wraps(fn)
+    def translated(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except LmiError as exc:
+            raise ScenarioError(exc.field, exc.message) from exc
+
+    return translated
+
+
+@lmi_errors_as_scenario_errors
 def run_check(scenario: Scenario, *, sdp: bool = True) -> CheckResult:
     """Every certificate and assumption of Theorem 1 for a scenario.
 
@@ -292,6 +310,7 @@ def _natural_key(name: str) -> list:
     return [int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name)]
 
 
+@lmi_errors_as_scenario_errors
 def run_topology(
     edges_csv: str | Path | None,
     leaders: str | Sequence[str],

@@ -1,15 +1,16 @@
-"""Exceptions of the fractional solver (ValueError subclasses naming the offending field)."""
+"""Exceptions of the fractional solver (ValueError subclasses naming the offending field).
+
+They derive from the foundation's one root, :class:`fodesign.errors.FodesignError` (exit 2), so a
+front end that catches the root reports them in one line.
+"""
 
 from __future__ import annotations
 
+from fodesign.errors import FodesignError
 
-class FdeInputError(ValueError):
-    """An argument of :func:`fodesign.fde.solve` is invalid; ``field`` names it."""
 
-    def __init__(self, field: str, message: str) -> None:
-        self.field = field
-        self.message = message
-        super().__init__(f"{field}: {message}")
+class FdeInputError(FodesignError, ValueError):
+    """An argument of :func:`fodesign.fde.solve` is invalid; ``field`` names it (exit 2)."""
 
 
 class WindowError(FdeInputError):
