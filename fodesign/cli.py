@@ -523,13 +523,13 @@ def _add_simulate(sub) -> None:
     r.add_argument("scenario", nargs="?", default="paper", help="built-in name or YAML path")
     r.add_argument("--t-end", type=float, metavar="T", help="final time [s] (scenario's default)")
     r.add_argument("--step", type=float, metavar="H", help="time step [s] (scenario's default)")
-    from fodesign.fde import ENGINES, HISTORIES, METHODS
-    from fodesign.simulation import CONTROLLERS  # ids only: CasADi is not loaded for this
+    from fodesign.simulation.controllers import CONTROLLERS  # ids only: loads no solver
+    from fodesign.solver_names import ENGINES, HISTORIES, HISTORY_CHOICES, METHODS
 
     r.add_argument("--method", choices=list(METHODS), help="solver (scenario's default)")
-    r.add_argument("--history", choices=[*HISTORIES, "auto"],
+    r.add_argument("--history", choices=list(HISTORY_CHOICES),
                    help="Caputo history (scenario's default, fft): " + "; ".join(
-                       f"{k}: {v.doc}" for k, v in HISTORIES.items())
+                       f"{k}: {doc}" for k, doc in HISTORIES.items())
                    + "; auto: fft when it fits the memory, else soe")  # fmt: skip
     r.add_argument(
         "--soe-tol",

@@ -87,6 +87,11 @@ class Registry(Generic[T]):
         """All entries, in registration order."""
         return list(self._entries.values())
 
+    def __getitem__(self, id: str) -> T:
+        """``registry[id]``: the value, KeyError for an unknown id (mapping semantics, for
+        code that has validated ``id``; user input goes through :meth:`get`)."""
+        return self._entries[id].value
+
     def __contains__(self, id: object) -> bool:
         return id in self._entries
 

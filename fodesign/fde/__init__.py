@@ -10,7 +10,19 @@ loop itself runs compiled when f is a CasADi Function (``engine=``, :data:`ENGIN
 Knows nothing about agents or scenarios.
 """
 
-from .base import HISTORIES, METHODS, WINDOW_POLICIES, BlowUp, Method, Solution, register
+from .base import (
+    HISTORIES,
+    METHODS,
+    WINDOW_POLICIES,
+    BlowUp,
+    HistoryKind,
+    Method,
+    Solution,
+    compiled_loop_misfit,
+    compiled_loop_requirement,
+    register,
+    register_history,
+)
 from .exceptions import DelayError, FdeInputError, WindowError
 from .inputs import ENGINES
 from .solve import solve
@@ -23,9 +35,13 @@ __all__ = [
     "DelayError",
     "ENGINES",
     "FdeInputError",
+    "HistoryKind",
     "Method",
     "Solution",
     "WindowError",
+    "compiled_loop_misfit",
+    "compiled_loop_requirement",
     "register",
+    "register_history",
     "solve",
 ]

@@ -1,4 +1,10 @@
-"""Shared pieces of the solver: results, the method and history registries, the step context."""
+"""Shared pieces of the solver: results, the method and history registries, the step context.
+
+The names are defined once in :mod:`fodesign.solver_names` (read by the scenario and the CLI
+without importing the solver); the registries here hold the implementations, each of which
+declares what callers need to know about it (a Jacobian, evaluations per step, the compiled
+loop) so that no caller compares names.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +13,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from fodesign.registry import Registry
+from fodesign.solver_names import AUTO
+from fodesign.solver_names import WINDOW_POLICIES as WINDOW_POLICIES
 
 
 @dataclass(frozen=True)
@@ -86,29 +96,39 @@ Stepper = Callable[[int, float, np.ndarray, np.ndarray], tuple[np.ndarray, np.nd
 
 @dataclass(frozen=True)
 class Method:
-    """A registered time-stepping method.
+    """A registered time-stepping method and the capabilities callers read.
 
     ``order(alpha_min)`` is the declared order of convergence at the final time (see each
     method's module for what it assumes); ``make_stepper(ctx)`` builds the per-run stepper.
+
+    Capabilities (keyword-only, declared by every method):
+
+    ``needs_jacobian``
+        The stepper solves an implicit step equation with ∂f/∂y: a caller that has the
+        Jacobian (the simulator's CasADi one) passes it as ``jac=`` (else finite differences).
+    ``evals_per_step(correctors)``
+        About how many evaluations of f a step takes (for time estimates before a run).
+    ``compiled_loop``
+        ``c/loop.c`` implements this method's step (``engine="c"``, with a history that has
+        one too).
     """
 
     name: str
     order: Callable[[float], float]
     order_doc: str
     make_stepper: Callable[[StepContext], Stepper]
+    needs_jacobian: bool = field(kw_only=True)
+    evals_per_step: Callable[[int], int] = field(kw_only=True)
+    compiled_loop: bool = field(kw_only=True)
 
 
-METHODS: dict[str, Method] = {}
-
-#: What :func:`fodesign.fde.solve` does with a negative distributed-delay window tau(t):
-#: raise :class:`~fodesign.fde.WindowError`, use |tau|, or use max(tau, 0).
-WINDOW_POLICIES: tuple[str, ...] = ("error", "abs", "clip")
+#: The solver's methods (``solve(method=name)``); a second registration of a name raises.
+METHODS: Registry[Method] = Registry("solver method", "method")
 
 
 def register(method: Method) -> Method:
     """Add ``method`` to :data:`METHODS` under its name (``solve(method=name)`` picks it)."""
-    METHODS[method.name] = method
-    return method
+    return METHODS.register(method.name, method, doc=method.order_doc)
 
 
 @dataclass(frozen=True)
@@ -143,12 +163,35 @@ class HistoryKind:
     doc: str
     make: Callable[[HistorySetup], Any]
     memory: Callable[[int, int, int, float], int]
+    #: ``c/loop.c`` runs its lag sums (``engine="c"``, with a method that has a compiled loop).
+    compiled_loop: bool = field(default=False, kw_only=True)
 
 
-HISTORIES: dict[str, HistoryKind] = {}
+#: The solver's histories (``solve(history=name)``); a second registration of a name raises.
+HISTORIES: Registry[HistoryKind] = Registry("solver history", "history")
 
 
 def register_history(kind: HistoryKind) -> HistoryKind:
     """Add ``kind`` to :data:`HISTORIES` under its name (``solve(history=name)`` picks it)."""
-    HISTORIES[kind.name] = kind
-    return kind
+    return HISTORIES.register(kind.name, kind, doc=kind.doc)
+
+
+def compiled_loop_requirement() -> str:
+    """``"method 'pece' and history 'soe'"``: what ``engine="c"`` runs, from the registries."""
+
+    def which(reg: Registry) -> str:
+        return " or ".join(repr(n) for n in reg if reg[n].compiled_loop)
+
+    return f"method {which(METHODS)} and history {which(HISTORIES)}"
+
+
+def compiled_loop_misfit(method: str, history: str, *, auto: bool = False) -> str | None:
+    """What keeps the compiled loop from running ``method`` with ``history``
+    (``"method 'trapezoid'"``, ``"history 'fft'"``), None when it runs them; ``auto=True``
+    accepts the history ``"auto"`` (it may resolve to one that has a compiled loop)."""
+    if not METHODS[method].compiled_loop:
+        return f"method {method!r}"
+    compiled = history in HISTORIES and HISTORIES[history].compiled_loop
+    if not (compiled or (auto and history == AUTO)):
+        return f"history {history!r}"
+    return None

@@ -299,7 +299,7 @@ def compiled_loop_or_reason(
     try:
         return load(fns)
     except (CodegenError, RuntimeError, OSError) as exc:  # no compiler, rejected source, cache
-        if required and isinstance(exc, FodesignError):
+        if required and isinstance(exc, FodesignError) and not isinstance(exc, CodegenError):
             raise
         if required:
             first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__

@@ -28,6 +28,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.fft
 
+from fodesign.solver_names import HISTORIES as HISTORY_DOCS
+
 from .base import HistoryKind, HistorySetup, register_history
 from .weights import Kernels
 from .weights import kernels as _kernels
@@ -228,7 +230,7 @@ def _memory(mode: str):
 FFT = register_history(
     HistoryKind(
         name="fft",
-        doc="blocked FFT of the full history (Hairer-Lubich-Schlichte), O(N log^2 N)",
+        doc=HISTORY_DOCS["fft"],
         make=_make("fft"),
         memory=_memory("fft"),
     )
@@ -236,7 +238,7 @@ FFT = register_history(
 NAIVE = register_history(
     HistoryKind(
         name="naive",
-        doc="direct O(N^2) sums over the full history (the reference)",
+        doc=HISTORY_DOCS["naive"],
         make=_make("naive"),
         memory=_memory("naive"),
     )

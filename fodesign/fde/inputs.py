@@ -13,12 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from fodesign.solver_names import ENGINES, SOE_TOL_MAX, SOE_TOL_MIN
+
 from .base import HISTORIES, METHODS, WINDOW_POLICIES
 from .exceptions import FdeInputError
-from .soe import TOL_MAX, TOL_MIN
-
-#: ``engine`` of :func:`fodesign.fde.solve`: where the time loop runs.
-ENGINES = ("auto", "python", "c")
 
 
 def positive(name: str, value: Any, *, allow_inf: bool = False) -> float:
@@ -131,9 +129,9 @@ def check_options(
     if not isinstance(history, str) or history not in names:
         raise FdeInputError("history", f"expected one of {names}, got {history!r}")
     soe_tol = positive("soe_tol", soe_tol)
-    if not TOL_MIN <= soe_tol <= TOL_MAX:
+    if not SOE_TOL_MIN <= soe_tol <= SOE_TOL_MAX:
         raise FdeInputError(
-            "soe_tol", f"expected a value in [{TOL_MIN:g}, {TOL_MAX:g}], got {soe_tol!r}"
+            "soe_tol", f"expected a value in [{SOE_TOL_MIN:g}, {SOE_TOL_MAX:g}], got {soe_tol!r}"
         )
     memory_budget = positive("memory_budget", memory_budget, allow_inf=True)
     save_every = _count("save_every", save_every)

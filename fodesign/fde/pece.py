@@ -52,5 +52,8 @@ METHOD = register(
         order=order,
         order_doc="1 + alpha (final time; smooth in t or in t^alpha)",
         make_stepper=make_stepper,
+        needs_jacobian=False,
+        evals_per_step=lambda correctors: correctors + 1,  # P(EC)^k E: one per correction
+        compiled_loop=True,
     )
 )

@@ -39,9 +39,11 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.special import gammaincc
 
+from fodesign.solver_names import SOE_TOL_MAX as TOL_MAX
+from fodesign.solver_names import SOE_TOL_MIN as TOL_MIN
+
 from .exceptions import FdeInputError
 
-TOL_MIN, TOL_MAX = 1e-13, 1e-2
 _A_GRID = np.linspace(0.02, 0.999, 400) * (math.pi / 2)  # strip half-widths tried
 _ROUNDING = 64 * np.finfo(float).eps  # allowance per weight for summing ~100 positive terms
 

@@ -192,6 +192,7 @@ SOE = register_history(
         doc="short memory: sum-of-exponentials recurrences + exact local part, "
         "O(K) per state and step, certified error bound in stats",
         make=SoeHistory,
+        compiled_loop=True,
         memory=_memory,
     )
 )

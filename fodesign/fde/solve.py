@@ -26,6 +26,8 @@ from .base import (
     Solution,
     StepContext,
     StepFailure,
+    compiled_loop_misfit,
+    compiled_loop_requirement,
 )
 from .exceptions import FdeInputError
 from .inputs import Options, check_callables, check_options, check_state
@@ -258,16 +260,14 @@ def _compiled_loop(opts: Options, f, g, dim: int, delayed: bool, stats: dict[str
     if opts.engine == "python":
         return None
     required = opts.engine == "c"
-    reason = None
-    if opts.method != "pece":
-        reason = f"method {opts.method!r} (the compiled loop is pece only)"
-    elif stats["history"] != "soe":
-        reason = f"history {stats['history']!r} (the compiled loop is soe only)"
-    if reason is not None:
+    misfit = compiled_loop_misfit(opts.method, stats["history"])
+    if misfit is not None:
+        need = compiled_loop_requirement()
         if required:
-            raise FdeInputError("engine", f"expected method 'pece' and history 'soe' for 'c', "
-                                f"got {reason.split(' (')[0]}")  # fmt: skip
-        stats["engine_reason"] = reason
+            raise FdeInputError("engine", f"expected {need} for 'c', got {misfit}")
+        registry = METHODS if misfit.startswith("method") else HISTORIES
+        only = " or ".join(n for n in registry if registry[n].compiled_loop)
+        stats["engine_reason"] = f"{misfit} (the compiled loop is {only} only)"
         return None
     if not required and AUTO_C_MAX_DIM is not None and dim > AUTO_C_MAX_DIM:
         stats["engine_reason"] = (

@@ -216,5 +216,8 @@ METHOD = register(
         order=order,
         order_doc="1 + alpha (final time, smooth in t^alpha); 2 for solutions smooth in t",
         make_stepper=make_stepper,
+        needs_jacobian=True,
+        evals_per_step=lambda correctors: 4,  # Newton: about three sweeps and the final f
+        compiled_loop=False,
     )
 )

@@ -23,9 +23,6 @@ import numpy as np
 
 from fodesign import options
 from fodesign.errors import ScenarioError, choices, echo
-from fodesign.fde import HISTORIES, METHODS, WINDOW_POLICIES  # the solver's names, once there
-from fodesign.fde.soe import TOL_MAX as SOE_TOL_MAX  # the soe_tol range of fde.solve
-from fodesign.fde.soe import TOL_MIN as SOE_TOL_MIN
 from fodesign.scenario import fields
 from fodesign.scenario.baselines import parse_baselines
 from fodesign.scenario.expr import (
@@ -53,6 +50,13 @@ from fodesign.scenario.model import (
 )
 from fodesign.scenario.plants import DEFAULT_PLANT, PLANTS, Plant, PlantContext
 from fodesign.scenario.safe_yaml import MAX_YAML_NODES, parse_yaml
+from fodesign.solver_names import (  # the solver's names, once (not the solver itself)
+    HISTORY_CHOICES,
+    METHODS,
+    SOE_TOL_MAX,
+    SOE_TOL_MIN,
+    WINDOW_POLICIES,
+)
 
 __all__ = [
     "MAX_CORRECTORS", "MAX_YAML_NODES", "list_scenarios", "load_scenario", "parse_yaml",
@@ -414,7 +418,7 @@ def _simulation(raw: object) -> SimulationSpec:
         {"t_end", "step", "method", "correctors", "window_policy", "blowup_bound", "history",
          "soe_tol"},
     )  # fmt: skip
-    method = options.choice(d.get("method", "pece"), "simulation.method", METHODS)
+    method = options.choice(d.get("method", METHODS[0]), "simulation.method", METHODS)
     policy = options.choice(
         d.get("window_policy", "error"), "simulation.window_policy", WINDOW_POLICIES
     )
@@ -434,7 +438,7 @@ def _simulation(raw: object) -> SimulationSpec:
         window_policy=policy,
         blowup_bound=fields.positive(d.get("blowup_bound", 1e8), "simulation.blowup_bound"),
         history=options.choice(d.get("history", "fft"), "simulation.history",
-                               [*HISTORIES, "auto"]),
+                               list(HISTORY_CHOICES)),
         soe_tol=(None if d.get("soe_tol") is None else
                  number(d["soe_tol"], "simulation.soe_tol", lo=SOE_TOL_MIN, hi=SOE_TOL_MAX)),
     )  # fmt: skip

@@ -190,6 +190,7 @@ def resolve_controller(controller: object, scenario: Scenario) -> tuple[str, Any
 
 def build_loop(what: Any, scenario: Scenario, *, faults: bool, method: str) -> Loop:
     """The :class:`Loop` of what :func:`resolve_controller` returned."""
+    from fodesign.fde import METHODS
     from fodesign.simulation.casadi_call import jacobian
     from fodesign.simulation.loops import baseline_loop, callable_loop
 
@@ -197,7 +198,7 @@ def build_loop(what: Any, scenario: Scenario, *, faults: bool, method: str) -> L
         model = _network(scenario, faults)
         jac = (
             jacobian(model.jac_y, model.layout.size)
-            if (what.proposed_law and method == "trapezoid")
+            if (what.proposed_law and METHODS[method].needs_jacobian)
             else None
         )
         return callable_loop(scenario, model, list(what), jac)

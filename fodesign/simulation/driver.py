@@ -42,10 +42,10 @@ from fodesign.fde import (
     DelayError,
     FdeInputError,
     WindowError,
+    compiled_loop_misfit,
+    compiled_loop_requirement,
     solve,
 )
-from fodesign.fde.soe import TOL_MAX as SOE_TOL_MAX
-from fodesign.fde.soe import TOL_MIN as SOE_TOL_MIN
 from fodesign.options import choice, integer, number, positive
 from fodesign.scenario.model import Scenario
 from fodesign.simulation.controllers import Callables, build_loop, resolve_controller
@@ -59,6 +59,7 @@ from fodesign.simulation.resources import (
 )
 from fodesign.simulation.result import Trajectory
 from fodesign.simulation.switching import observer_error_norm, routed_loop
+from fodesign.solver_names import HISTORY_CHOICES, SOE_TOL_MAX, SOE_TOL_MIN
 from fodesign.symbolic.network import build_network, layout_of
 
 __all__ = ["MAX_CORRECTORS", "simulate"]
@@ -164,10 +165,9 @@ def simulate(
     _check_constant_delays(scenario)
     compiled = _compiled_likely(what, scenario, opt, engine)
     opt["history"] = _check_size(scenario, opt, limit, progress, compiled)  # before building
-    if engine == "c" and (opt["method"] != "pece" or opt["history"] != "soe"):
-        m, hi = opt["method"], opt["history"]
-        bad = f"method {m!r}" if m != "pece" else f"history {hi!r}"
-        raise ScenarioError("engine", f"expected method 'pece' and history 'soe', got {bad}")
+    misfit = compiled_loop_misfit(opt["method"], opt["history"])
+    if engine == "c" and misfit is not None:
+        raise ScenarioError("engine", f"expected {compiled_loop_requirement()}, got {misfit}")
     # with soe the solver keeps only the saved rows (memory O(1) in the steps); else it keeps
     # every step (the delay buffer, the blow-up diagnosis) and the trajectory is thinned here
     solver_every = opt["save_every"] if opt["history"] == "soe" else 1
@@ -220,7 +220,7 @@ def _options(sim, *, t_end, step, method, correctors, window_policy, save_every,
                                 "window_policy", WINDOW_POLICIES),
         "save_every": integer(save_every, "save_every", lo=1),
         "history": choice(sim.history if history is None else history, "history",
-                          [*HISTORIES, "auto"]),
+                          list(HISTORY_CHOICES)),
         "soe_tol": _soe_tol(sim.soe_tol if soe_tol is None else soe_tol),
     }  # fmt: skip
 
@@ -237,7 +237,7 @@ def _compiled_likely(what, scenario: Scenario, opt: dict, engine: str) -> bool:
     :func:`fodesign.fde.solve` decides it (a missing compiler is not foreseen)."""
     from fodesign.fde.solve import AUTO_C_MAX_DIM
 
-    if engine == "python" or opt["history"] not in ("soe", "auto") or opt["method"] != "pece":
+    if engine == "python" or compiled_loop_misfit(opt["method"], opt["history"], auto=True):
         return False
     if isinstance(what, Callables) or (scenario.topology and scenario.topology.switches):
         return False
@@ -249,13 +249,14 @@ def _check_size(scenario: Scenario, opt: dict, limit: float, progress, compiled:
 
     Returns the history of the run (``auto`` resolved by the estimate)."""
     t_end, h = opt["t_end"], opt["step"]
-    evals = opt["correctors"] + 1 if opt["method"] == "pece" else 4  # Newton: ~3 sweeps
+    evals = METHODS[opt["method"]].evals_per_step(opt["correctors"])
     orders = {f.order for f in scenario.followers} | {ld.order for ld in scenario.leaders}
 
     def estimate(kind: str):
+        in_c = compiled and HISTORIES[kind].compiled_loop
         return estimate_run(t_end, h, layout_of(scenario).size, evals_per_step=evals,
                             history=kind, soe_tol=opt["soe_tol"], save_every=opt["save_every"],
-                            n_orders=len(orders), compiled=compiled and kind == "soe")  # fmt: skip
+                            n_orders=len(orders), compiled=in_c)  # fmt: skip
 
     history = resolve_history(opt["history"], limit, estimate)
     est = estimate(history)

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from fodesign.fde import METHODS
 from fodesign.scenario.model import Scenario
 from fodesign.simulation.casadi_call import (
     Buffered,
@@ -177,7 +178,7 @@ def symbolic_loop(scenario: Scenario, model: NetworkModel, method: str) -> Loop:
     expanded = model.formulation.rhs.is_a("SXFunction")
     f = _RhsCall(Buffered(model.formulation.rhs), model.p, compiled if expanded else None)
     delay, window, g = _network_companions(model)
-    jac = jacobian(model.jac_y, model.layout.size) if method == "trapezoid" else None
+    jac = jacobian(model.jac_y, model.layout.size) if METHODS[method].needs_jacobian else None
     return Loop(f=f, jac=jac, delay=delay, window=window, g=g, alpha=np.asarray(model.alpha),
                 y0=np.asarray(model.y0), n_physical=model.layout.n_physical,
                 controls=_proposed_controls(scenario, model), locate=_locator(model),
@@ -231,7 +232,7 @@ def baseline_loop(scenario: Scenario, baseline, faults: bool, method: str) -> Lo
     delay = time_function(bm.delay, bm.has_delay)
     window = time_function(bm.window, bm.has_window)
     g = vector_function(bm.g) if window is not None else None
-    jac = jacobian(bm.jac_y, bm.size) if method == "trapezoid" else None
+    jac = jacobian(bm.jac_y, bm.size) if METHODS[method].needs_jacobian else None
 
     def controls(t: np.ndarray, Y: np.ndarray) -> np.ndarray:
         lay = bm.layout

@@ -301,8 +301,8 @@ def controller_names() -> list[str]:
 
 
 def method_names() -> list[str]:
-    """The fde methods ``fodesign.simulate(method=...)`` accepts (the solver's registry)."""
-    from fodesign.fde import METHODS
+    """The fde methods ``fodesign.simulate(method=...)`` accepts (the solver's names)."""
+    from fodesign.solver_names import METHODS
 
     return list(METHODS)
 
@@ -421,23 +421,25 @@ def _leaf_sizes(base: dict, path: str, field: str) -> int | None:
 
 
 def _engine_options(d: Mapping, method: str) -> tuple[str, str]:
-    """``history`` and ``engine`` from the solver's registries; ``engine: c`` needs a working C
-    compiler, the soe history and pece (checked here: nothing runs or is written before)."""
-    from fodesign.fde import ENGINES, HISTORIES
+    """``history`` and ``engine`` from the solver's names; ``engine: c`` needs a working C
+    compiler and a method and history the compiled loop runs (checked here: nothing runs or is
+    written before)."""
+    from fodesign.solver_names import ENGINES, HISTORY_CHOICES
 
     history = d.get("history", "soe")
-    if history not in (*HISTORIES, "auto"):
-        raise ScenarioError("history", f"expected one of {[*HISTORIES, 'auto']}, got "
+    if history not in HISTORY_CHOICES:
+        raise ScenarioError("history", f"expected one of {list(HISTORY_CHOICES)}, got "
                                        f"{echo(history)}")  # fmt: skip
     engine = d.get("engine", "auto")
     if engine not in ENGINES:
         raise ScenarioError("engine", f"expected one of {list(ENGINES)}, got {echo(engine)}")
     if engine == "c":
         from fodesign.compiler import CodegenError, find_compiler
+        from fodesign.fde import compiled_loop_misfit, compiled_loop_requirement
 
-        if method != "pece" or history != "soe":
+        if compiled_loop_misfit(method, history) is not None:
             got = f"method {method!r}, history {history!r}"
-            raise ScenarioError("engine", f"expected method 'pece' and history 'soe' for 'c', "
+            raise ScenarioError("engine", f"expected {compiled_loop_requirement()} for 'c', "
                                           f"got {got}")  # fmt: skip
         try:
             find_compiler()
@@ -523,6 +525,7 @@ def _check_size(sc, t_end: float, step: float, method: str, samples: int, *, bla
     (:mod:`fodesign.simulation.resources`, the default limit: half of the machine's memory),
     before any case runs (``t_end: 1e9`` must not record a million errors)."""
     from fodesign.errors import ResourceError
+    from fodesign.fde import METHODS
     from fodesign.simulation.resources import (
         default_memory_limit,
         estimate_run,
@@ -533,7 +536,7 @@ def _check_size(sc, t_end: float, step: float, method: str, samples: int, *, bla
 
     steps = min(t_end / step, 1e300)
     every = max(1, math.ceil(math.ceil(steps) / samples)) if steps < 1e15 else 1e15
-    evals = sc.simulation.correctors + 1 if method == "pece" else 4
+    evals = METHODS[method].evals_per_step(sc.simulation.correctors)
     orders = {f.order for f in sc.followers} | {ld.order for ld in sc.leaders}
 
     def estimate(kind: str):

@@ -156,7 +156,20 @@ def _loaded_after(statement: str) -> set[str]:
 @pytest.mark.parametrize(
     ("statement", "absent"),
     [
-        ("import fodesign.scenario", ("casadi", "matplotlib", "cvxpy", "fodesign.simulation")),
+        # the solver's names come from fodesign.solver_names, not the solver (ctypes itself is
+        # loaded by numpy >= 2; the solver's ctypes user is fodesign.fde.compiled_loop)
+        (
+            "import fodesign.scenario",
+            (
+                "casadi",
+                "matplotlib",
+                "cvxpy",
+                "fodesign.simulation",
+                "fodesign.fde",
+                "fodesign.fde.compiled_loop",
+                "scipy.optimize",
+            ),
+        ),  # fmt: skip
         ("import fodesign", ("casadi", "matplotlib", "cvxpy", "fodesign.simulation", "numpy")),
         ("import codegen", ("matplotlib", "cvxpy", "fodesign.simulation", "fodesign.report")),
     ],
@@ -164,6 +177,20 @@ def _loaded_after(statement: str) -> set[str]:
 def test_light_imports(statement, absent):
     loaded = _loaded_after(statement)
     assert not [m for m in absent if m in loaded], sorted(m for m in absent if m in loaded)
+
+
+def test_version_loads_no_solver():
+    """``fodesign --version`` builds the whole parser (every subcommand's choices) from names
+    alone: no solver, CasADi, SciPy or numpy."""
+    code = ("import sys\nfrom fodesign.cli import main\ntry:\n    main(['--version'])\n"
+            "except SystemExit as e:\n    assert e.code == 0\n"
+            "print('\\n'.join(sorted(sys.modules)))")  # fmt: skip
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                         timeout=120, check=True)  # fmt: skip
+    loaded = set(res.stdout.split())
+    assert "fodesign" in res.stdout
+    heavy = ("fodesign.fde", "fodesign.simulation.driver", "casadi", "scipy", "numpy", "sympy")
+    assert not [m for m in heavy if m in loaded], sorted(m for m in heavy if m in loaded)
 
 
 def test_import_sets_no_environment_variable():
