@@ -25,13 +25,14 @@ import math
 import os
 import shlex
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
-from string import Template
 from types import SimpleNamespace
 
 import numpy as np
 
+from codegen.c_source import c_double as _num
+from codegen.c_source import template as _template
+from codegen.c_source import version_stamp as _common
 from codegen.generate import (
     GeneratedController,
     _ident,
@@ -51,11 +52,11 @@ from codegen.soe import (
 )
 from fodesign.atomic import check_output_dir, staged_directory, write_text
 from fodesign.errors import ResourceError, ScenarioError
-from fodesign.fde.soe import TOL_MAX, TOL_MIN
 from fodesign.options import integer, number, positive
 from fodesign.scenario.model import Scenario
+from fodesign.solver_names import SOE_TOL_MAX as TOL_MAX
+from fodesign.solver_names import SOE_TOL_MIN as TOL_MIN
 from fodesign.symbolic.controller import in_neighbors
-from fodesign.versions import package_versions
 
 #: Defaults of the memory kernel: relative error and the time over which it holds.
 DEFAULT_TOL = 1e-6
@@ -97,20 +98,6 @@ class EmbeddedPackage:
     followers: tuple[EmbeddedFollower, ...]
     files: tuple[Path, ...]
     fmus: tuple = ()  # codegen.fmu.FollowerFmu per follower with ``fmu=True``
-
-
-def _template(name: str) -> Template:
-    text = resources.files("codegen").joinpath("templates", name).read_text(encoding="utf-8")
-    return Template(text)
-
-
-def _num(x: float) -> str:
-    """A C double literal that reads back exactly."""
-    x = float(x)
-    if not math.isfinite(x):
-        raise ValueError(f"value: expected a finite number, got {x!r}")
-    r = repr(x)
-    return r if any(ch in r for ch in ".en") else r + ".0"
 
 
 def _table(values, per_line: int = 3) -> str:
@@ -395,11 +382,6 @@ def _relocated(gen: GeneratedController, out: Path) -> GeneratedController:
         gen, directory=out, source=out / gen.source.name, header=out / gen.header.name,
         sizes_header=out / gen.sizes_header.name, manifest=out / gen.manifest.name,
     )  # fmt: skip
-
-
-def _common() -> dict[str, str]:
-    v = package_versions(("casadi", "fodesign"))
-    return {"fodesign_version": v["fodesign"], "casadi_version": v["casadi"]}
 
 
 def _write_followers(sc: Scenario, stage: Path, *, dt: float, horizon: float, tol: float,

@@ -48,14 +48,20 @@ import zipfile
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 from xml.sax.saxutils import quoteattr
 
-from codegen.embedded import EmbeddedFollower, _common, _num, _template
+from codegen.c_source import c_double as _num
+from codegen.c_source import template as _template
+from codegen.c_source import version_stamp as _common
 from fodesign.atomic import write_bytes, write_text
 from fodesign.compiler import CompilerNotFoundError, compile_library, find_compiler
 from fodesign.errors import ScenarioError
 from fodesign.scenario.model import Scenario
 from fodesign.symbolic.controller import in_neighbors
+
+if TYPE_CHECKING:  # embedded calls this module; the type is for readers only
+    from codegen.embedded import EmbeddedFollower
 
 #: The FMI 2.0 headers shipped in ``codegen/templates/fmi2/`` (copied from FMPy, unchanged).
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")

@@ -33,13 +33,6 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_INVALID_INPUT, f"fodesign: error: {message}\n")
 
 
-def _require_positive(*options: tuple[str, float | None]) -> None:
-    """Reject a given option that is not a positive finite number (None = not given)."""
-    for opt, val in options:
-        if val is not None and not (math.isfinite(val) and val > 0):
-            raise ScenarioError(opt, f"expected a positive number, got {val:g}")
-
-
 # ----------------------------------------------------------------------------- commands
 def _cmd_scenario(args: argparse.Namespace) -> int:
     from fodesign.scenario import list_scenarios, load_scenario, scenario_text
@@ -285,10 +278,11 @@ def _simulate_option(exc: FodesignError, args: argparse.Namespace) -> str:
 def _cmd_codegen(args: argparse.Namespace) -> int:
     from codegen.embedded import DEFAULT_HORIZON, DEFAULT_TOL, write_embedded
     from fodesign.atomic import check_output_dir
+    from fodesign.options import positive_options
     from fodesign.scenario import load_scenario
 
     # every option, then the output path, before anything is generated (issue 10)
-    _require_positive(("--dt", args.dt), ("--horizon", args.horizon), ("--tol", args.tol))
+    positive_options(("--dt", args.dt), ("--horizon", args.horizon), ("--tol", args.tol))
     if args.out:
         check_output_dir(args.out, "--out", files=CODEGEN_FILES)
     scenario = load_scenario(args.scenario)

@@ -12,12 +12,15 @@ from numbers import Integral, Real
 
 from fodesign.errors import ScenarioError, echo
 
+#: Largest integer magnitude taken as a number (``float()`` of a longer one overflows or stops
+#: meaning what was typed).
+MAX_INT = 10**30
+
 
 def _as_float(value: Real, field: str) -> float:
-    try:
-        return float(value)
-    except OverflowError:  # an integer beyond ~1.8e308
-        raise ScenarioError(field, f"expected a finite number, got {echo(value)}") from None
+    if isinstance(value, Integral) and abs(int(value)) >= MAX_INT:
+        raise ScenarioError(field, f"expected a number of magnitude < 1e30, got {echo(value)}")
+    return float(value)
 
 
 def number(
@@ -44,12 +47,13 @@ def number(
     return x
 
 
-def positive(value: object, field: str) -> float:
-    """A finite number > 0."""
+def positive(value: object, field: str, *, allow_inf: bool = False) -> float:
+    """A number > 0, finite unless ``allow_inf`` (the one positive-number check: the scenario,
+    the CLI, the API and the solver's arguments all use it)."""
     if isinstance(value, bool) or not isinstance(value, Real):
         raise ScenarioError(field, f"expected a positive number, got {echo(value)}")
     x = _as_float(value, field)
-    if not (math.isfinite(x) and x > 0):
+    if not (x > 0 and (math.isfinite(x) or (allow_inf and x == math.inf))):
         raise ScenarioError(field, f"expected a positive number, got {x:g}")
     return x
 

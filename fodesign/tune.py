@@ -676,7 +676,7 @@ def tune(
         seeds where the best candidate blew up), ``tuning_seeds``, ``controller``,
         ``scenario``, ``optimiser``, ``parameters``, ``provenance`` and ``wall_time_s``.
     """
-    from fodesign.sweep.runner import _client, _close
+    from fodesign.sweep import close_client, dask_client
 
     t0 = time.perf_counter()
     ctrl = controller_id(controller)
@@ -700,7 +700,7 @@ def tune(
 
     owned = False
     if client is None:
-        client, owned = _client(scheduler, workers)
+        client, owned = dask_client(scheduler, workers)
 
     def evaluate(xs: list[np.ndarray]) -> list[float]:
         res = _objectives(camp, [variant(values(x), params, data, n) for x in xs], seeds, t_end,
@@ -718,7 +718,7 @@ def tune(
                        on_batch=on_batch)  # fmt: skip
     finally:
         if owned:
-            _close(client)
+            close_client(client)
     init = [float(v) for v in v0]
     best = values(opt.x)
     blown = [s for s, st in zip(seeds, statuses[tuple(np.round(opt.x, 12))], strict=True)
@@ -747,7 +747,7 @@ def objective_of(tuned: dict, *, client=None, workers: int | None = None,
                  scheduler: str | None = None) -> float:  # fmt: skip
     """A tune file's gains re-evaluated on its tuning seeds: the mean ``J`` (module docstring)
     the tuner recorded as ``objective_final``, recomputed the same way."""
-    from fodesign.sweep.runner import _client, _close
+    from fodesign.sweep import close_client, dask_client
 
     ctrl = controller_id(tuned["controller"])
     t_end = float(tuned.get("horizon", HORIZON))
@@ -755,12 +755,12 @@ def objective_of(tuned: dict, *, client=None, workers: int | None = None,
     seeds = _check_seeds(list(tuned["tuning_seeds"]))
     owned = False
     if client is None:
-        client, owned = _client(scheduler, workers)
+        client, owned = dask_client(scheduler, workers)
     try:
         return _objectives(camp, [tuned["gains"]], seeds, t_end, client)[0][0]
     finally:
         if owned:
-            _close(client)
+            close_client(client)
 
 
 def _simplex(x: np.ndarray, scale: float) -> np.ndarray:

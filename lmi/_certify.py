@@ -1,5 +1,5 @@
-"""Small helpers shared by the SDP certificates of :mod:`lmi.switching`, :mod:`lmi.fo_lmi` and
-:mod:`lmi.fo_feedback`.
+"""Small helpers shared by the SDP certificates of :mod:`lmi.sdp`, :mod:`lmi.switching`,
+:mod:`lmi.fo_lmi` and :mod:`lmi.fo_feedback`, with the one table of SDP solver settings.
 
 The solvers' answers are never trusted as such: a primal point or a dual multiplier is checked
 here by eigenvalues in numpy, with a rounding allowance computed from the matrices involved.
@@ -41,22 +41,26 @@ def psd_part(z: np.ndarray) -> np.ndarray:
     return (v * np.clip(w, 0.0, None)) @ v.T
 
 
-def solve_problem(prob: object, name: str, *, eps: float = 1e-8) -> str:
-    """Solve a cvxpy problem with Clarabel or SCS (first-order, for large problems).
+#: The one table of SDP solver settings (cvxpy's names) for every certificate of lmi.
+#: Clarabel: one thread (the machines we run on have 2 cores shared with other jobs) and static
+#: regularisation 1e-7 (the default 1e-8 failed at the first iteration of the Lyapunov SDP for
+#: Q >= 60). SCS: its direct (sparse LDL) linear solver, at the caller's tolerance ``eps``
+#: (``eps_abs = eps_rel``), from a cold start; the indirect one was slower on these problems
+#: in our runs (6.2 s against 4.7 s for 10 modes at Q = 50).
+SOLVER_SETTINGS: dict[str, dict[str, object]] = {
+    "CLARABEL": {"max_threads": 1, "static_regularization_constant": 1e-7},
+    "SCS": {"max_iters": 50000, "warm_start": False},
+}
 
-    SCS runs at tolerance ``eps`` with its direct (sparse LDL) linear solver: the indirect one
-    was slower on these problems in our runs (6.2 s against 4.7 s for 10 modes at Q = 50).
-    """
+
+def solve_problem(prob: object, name: str, *, eps: float = 1e-8) -> str:
+    """Solve a cvxpy problem with ``name`` (``"CLARABEL"`` or ``"SCS"``, first-order, for large
+    problems) and the settings of :data:`SOLVER_SETTINGS`; returns the status."""
+    opts = dict(SOLVER_SETTINGS[name])
+    if name == "SCS":
+        opts.update(eps_abs=eps, eps_rel=eps)
     with warnings.catch_warnings():
         # "Solution may be inaccurate": the answer is checked by the caller in any case
         warnings.simplefilter("ignore", UserWarning)
-        return _solve(prob, name, eps)
-
-
-def _solve(prob: object, name: str, eps: float) -> str:
-    if name == "CLARABEL":
-        # one thread: the machines we run on have 2 cores shared with other jobs
-        prob.solve(solver="CLARABEL", max_threads=1)
-    else:
-        prob.solve(solver="SCS", eps_abs=eps, eps_rel=eps, max_iters=50000, warm_start=False)
+        prob.solve(solver=name, **opts)
     return str(prob.status)

@@ -58,19 +58,9 @@ from lmi.errors import LmiError
 from lmi.lyapunov import as_square_matrix
 from lmi.matignon import MatignonReport, matignon
 
-#: Defined in :mod:`lmi.fo_feedback` (which imports this module), loaded on first use (PEP 562).
-_FEEDBACK = ("FoStateFeedback", "UncontrollableMode", "fo_state_feedback")
-
-__all__ = ["FoStability", "fo_stable", "sector_lmi_dual_matrix", *_FEEDBACK]
-
-
-def __getattr__(name: str) -> object:
-    """The state-feedback names of :mod:`lmi.fo_feedback`, imported on first access."""
-    if name not in _FEEDBACK:
-        raise AttributeError(f"module 'lmi.fo_lmi' has no attribute {name!r}")
-    from lmi import fo_feedback
-
-    return getattr(fo_feedback, name)
+# The state feedback built on this LMI is in :mod:`lmi.fo_feedback` (which imports this
+# module; it is not re-exported here, so the two do not import each other).
+__all__ = ["FoStability", "fo_stable", "sector_lmi_dual_matrix"]
 
 
 @dataclass(frozen=True)

@@ -88,10 +88,13 @@ class ExpressionFunction:
         return reduce(fn, args) if len(args) > 1 else fn(args[0])
 
     def interval_function(self) -> Callable:
-        """The :mod:`lmi.interval` function of one interval per argument (n-ary: binary)."""
-        from lmi import interval
+        """The :mod:`lmi.interval_arith` function of one interval per argument (n-ary: binary).
 
-        return getattr(interval, self.interval)
+        Imported here, on first use (it needs python-flint); :mod:`lmi.interval` imports this
+        module, not the other way round."""
+        from lmi import interval_arith
+
+        return getattr(interval_arith, self.interval)
 
 
 def _sign(x: float) -> float:

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from lmi._certify import check_solver, solve_problem
 from lmi.errors import LmiError
 from lmi.lyapunov import as_square_matrix, lyapunov_certificate
 
@@ -110,6 +111,10 @@ def lyapunov_operator_upper(omega1: np.ndarray) -> tuple[sp.csr_matrix, np.ndarr
     return lop, (iu == ju).astype(float)
 
 
+#: SCS tolerance of the cross-check (its answer must agree with the direct P to ``agree_tol``).
+SCS_EPS = 1e-10
+
+
 def _solve(solver: str, om: np.ndarray, eps: float) -> tuple[np.ndarray | None, str]:
     import cvxpy as cp  # heavy import, only when a cross-check runs
 
@@ -117,20 +122,9 @@ def _solve(solver: str, om: np.ndarray, eps: float) -> tuple[np.ndarray | None, 
     lop, rhs = lyapunov_operator_upper(om)
     p = cp.Variable((q, q), symmetric=True)
     prob = cp.Problem(cp.Minimize(0), [lop @ cp.vec(p, order="F") == rhs, p >> eps * np.eye(q)])
-    if solver == "CLARABEL":
-        # static regularisation 1e-7 (default 1e-8): the 1e-8 setting failed at the first
-        # iteration for Q >= 60 in our runs
-        prob.solve(solver="CLARABEL", static_regularization_constant=1e-7)
-    else:
-        opts = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iters": 20000}
-        try:
-            prob.solve(solver="SCS", linear_solver="cpu_indirect", **opts)
-        except Exception as exc:  # SCS releases before the linear_solver option: use_indirect
-            if "linear_solver" not in str(exc):
-                raise
-            prob.solve(solver="SCS", use_indirect=True, **opts)
+    status = solve_problem(prob, solver, eps=SCS_EPS)
     val = None if p.value is None else np.array(p.value, dtype=float)
-    return val, str(prob.status)
+    return val, status
 
 
 def sdp_cross_check(
@@ -171,8 +165,7 @@ def sdp_cross_check(
     """
     om = as_square_matrix(omega1, "omega1")
     q = om.shape[0]
-    if solver not in ("auto", "clarabel", "scs"):
-        raise LmiError("solver", f"expected 'auto', 'clarabel' or 'scs', got {solver!r}")
+    check_solver(solver)
     if not eps > 0:
         raise LmiError("eps", f"expected eps > 0, got {eps}")
     if q > max_size:

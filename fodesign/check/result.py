@@ -17,9 +17,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 import lmi
+from fodesign.check.json_number import num
 from fodesign.graph import Topology, TopologyAnalysis
 
-if TYPE_CHECKING:  # switching imports num() from here; the types are for readers
+if TYPE_CHECKING:  # the types are for readers
     from fodesign.check.switching import FoAudit, SwitchingPart
 
 SCHEMA_ID = "fodesign.check/1"
@@ -165,16 +166,6 @@ class CheckResult:
 
 
 # ----------------------------------------------------------------------------- JSON
-def num(x: float | None) -> float | str | None:
-    """A JSON number; non-finite as ``"inf"``/``"-inf"``/``"nan"``."""
-    if x is None:
-        return None
-    x = float(x)
-    if math.isfinite(x):
-        return x
-    return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
-
-
 def _arr(a: np.ndarray | None) -> list | None:
     if a is None:
         return None
@@ -272,7 +263,7 @@ def _verdict_json(v: Verdict) -> dict:
 
 def to_json(result: CheckResult | TopologyResult) -> dict:
     """The JSON document of a check or topology result (``check.schema.json``)."""
-    from fodesign.check.switching import fo_json, switching_json  # it imports num() from here
+    from fodesign.check.switching import fo_json, switching_json  # it builds on this module
 
     head = {"schema": SCHEMA_ID}
     body = {"topology": _topology_json(result.part), "lyapunov": _lyapunov_json(

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import lmi
-from fodesign.check.result import num
+from fodesign.check.json_number import num
 from fodesign.graph import Topology, TopologyAnalysis, analyse_topology, build_topology
 
 __all__ = ["FEEDBACK_DECAY", "FoAudit", "ModeAnalysis", "SwitchingPart", "fo_audit",

@@ -639,7 +639,8 @@ def fair_comparison(
         The ``fair_comparison`` dict (JSON-ready).
     """
     from fodesign.simulation import CONTROLLERS
-    from fodesign.sweep.runner import _client, _close
+    from fodesign.sweep import close_client as _close
+    from fodesign.sweep import dask_client as _client
 
     t0 = time.perf_counter()
     tuning, evaluation = seed_sets(options)

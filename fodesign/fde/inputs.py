@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from fodesign import options
+from fodesign.errors import ScenarioError
 from fodesign.solver_names import ENGINES, SOE_TOL_MAX, SOE_TOL_MIN
 
 from .base import HISTORIES, METHODS, WINDOW_POLICIES
@@ -20,16 +22,12 @@ from .exceptions import FdeInputError
 
 
 def positive(name: str, value: Any, *, allow_inf: bool = False) -> float:
-    """``value`` as a float > 0 (finite unless ``allow_inf``)."""
-    if isinstance(value, bool):
-        raise FdeInputError(name, f"expected a positive number, got {value!r}")
+    """``value`` as a float > 0 (finite unless ``allow_inf``): the foundation's check
+    (:func:`fodesign.options.positive`), reported as the solver's :class:`FdeInputError`."""
     try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise FdeInputError(name, f"expected a positive number, got {value!r}") from None
-    if not (v > 0.0) or (math.isinf(v) and not allow_inf):
-        raise FdeInputError(name, f"expected a positive finite number, got {value!r}")
-    return v
+        return options.positive(value, name, allow_inf=allow_inf)
+    except ScenarioError as exc:
+        raise FdeInputError(exc.field, exc.message) from None
 
 
 def steps(t_end: float, h: float) -> int:

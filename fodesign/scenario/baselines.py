@@ -25,6 +25,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from fodesign.errors import ScenarioError
+from fodesign.scenario.fields import keys, number
 
 __all__ = ["DEFAULTS", "BaselinesSpec", "PidSpec", "Type1Spec", "default_data", "parse_baselines"]
 
@@ -86,8 +87,6 @@ def default_data() -> dict:
 
 def _gain(x: object, where: str, n: int, *, positive: bool) -> Gain:
     """A number, or a list of ``n`` numbers (each >= 0, or > 0 when ``positive``)."""
-    from fodesign.scenario.fields import number  # fields imports model, which imports us
-
     if isinstance(x, Sequence) and not isinstance(x, str):
         if len(x) != n:
             raise ScenarioError(where, f"expected a number or a list of {n} numbers (one per "
@@ -98,8 +97,6 @@ def _gain(x: object, where: str, n: int, *, positive: bool) -> Gain:
 
 def _section(raw: object, where: str) -> dict:
     """The mapping at ``where`` (absent or ``null``: empty), unknown keys refused."""
-    from fodesign.scenario.fields import keys
-
     if raw is None:
         return {}
     return keys(raw, where, set(DEFAULTS[where.rpartition(".")[2]]))
@@ -113,8 +110,6 @@ def parse_baselines(raw: object, n: int) -> BaselinesSpec:
     ScenarioError
         Naming the field, e.g. ``baselines.pid.kp[1]: expected a number >= 0, got -1``.
     """
-    from fodesign.scenario.fields import keys, number
-
     if raw is None:
         return BaselinesSpec()
     d = keys(raw, "baselines", set(DEFAULTS))

@@ -10,18 +10,22 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Mapping, Sequence
-from numbers import Integral
 
 import numpy as np
 
 from fodesign import options
 from fodesign.errors import ScenarioError, echo
-from fodesign.scenario.model import frozen_array
 
-__all__ = ["keys", "matrix", "number", "order", "per_follower", "positive", "sequence"]
+__all__ = [
+    "frozen_array", "keys", "matrix", "number", "order", "per_follower", "sequence",
+]  # fmt: skip
 
-#: Longest integer accepted as a number (float() of a longer one overflows or loses meaning).
-_MAX_INT = 10**30
+
+def frozen_array(x, dtype=float) -> np.ndarray:
+    """A read-only copy of ``x``."""
+    a = np.array(x, dtype=dtype)
+    a.flags.writeable = False
+    return a
 
 
 def keys(
@@ -66,14 +70,7 @@ def number(
     hi_open: bool = False,
 ) -> float:
     """A finite real number in the given range (:func:`fodesign.options.number`)."""
-    if isinstance(x, Integral) and not isinstance(x, bool) and abs(int(x)) >= _MAX_INT:
-        raise ScenarioError(field, f"expected a number of magnitude < 1e30, got {echo(x)}")
     return options.number(x, field, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open)
-
-
-def positive(x: object, field: str) -> float:
-    """A finite number > 0."""
-    return number(x, field, lo=0.0, lo_open=True)
 
 
 def order(x: object, field: str) -> float:

@@ -32,7 +32,7 @@ from fodesign.scenario.expr import (
     state_symbols,
     t,
 )
-from fodesign.scenario.fields import keys, matrix, number, per_follower
+from fodesign.scenario.fields import frozen_array, keys, matrix, number, per_follower
 from fodesign.scenario.model import (
     SWITCHING_SEQUENCES,
     ControllerSpec,
@@ -46,7 +46,6 @@ from fodesign.scenario.model import (
     SwitchingSpec,
     TopologyMode,
     TopologySpec,
-    frozen_array,
 )
 from fodesign.scenario.plants import DEFAULT_PLANT, PLANTS, Plant, PlantContext
 from fodesign.scenario.safe_yaml import MAX_YAML_NODES, parse_yaml
@@ -228,7 +227,7 @@ def _switching(raw: object) -> SwitchingSpec:
     seq = options.choice(d.get("sequence", "periodic"), "topology.switching.sequence",
                          SWITCHING_SEQUENCES)  # fmt: skip
     return SwitchingSpec(
-        dwell=fields.positive(d["dwell"], "topology.switching.dwell"),
+        dwell=options.positive(d["dwell"], "topology.switching.dwell"),
         sequence=seq,
         seed=options.integer(d.get("seed", 0), "topology.switching.seed", lo=0, hi=2**63 - 1),
     )
@@ -422,8 +421,8 @@ def _simulation(raw: object) -> SimulationSpec:
     policy = options.choice(
         d.get("window_policy", "error"), "simulation.window_policy", WINDOW_POLICIES
     )
-    t_end = fields.positive(d.get("t_end", 50.0), "simulation.t_end")
-    step = fields.positive(d.get("step", 1e-3), "simulation.step")
+    t_end = options.positive(d.get("t_end", 50.0), "simulation.t_end")
+    step = options.positive(d.get("step", 1e-3), "simulation.step")
     if step > t_end:
         raise ScenarioError(
             "simulation.step", f"expected a step <= t_end ({t_end:g}), got {step:g}"
@@ -436,7 +435,7 @@ def _simulation(raw: object) -> SimulationSpec:
         method=method,
         correctors=corr,
         window_policy=policy,
-        blowup_bound=fields.positive(d.get("blowup_bound", 1e8), "simulation.blowup_bound"),
+        blowup_bound=options.positive(d.get("blowup_bound", 1e8), "simulation.blowup_bound"),
         history=options.choice(d.get("history", "fft"), "simulation.history",
                                list(HISTORY_CHOICES)),
         soe_tol=(None if d.get("soe_tol") is None else

@@ -16,15 +16,8 @@ import sympy as sp
 
 from fodesign.scenario.baselines import BaselinesSpec
 
-if TYPE_CHECKING:  # plants import this module (frozen_array); the type is for readers only
+if TYPE_CHECKING:  # plants import this module; the type is for readers only
     from fodesign.scenario.plants import Plant
-
-
-def frozen_array(x, dtype=float) -> np.ndarray:
-    """A read-only copy of ``x``."""
-    a = np.array(x, dtype=dtype)
-    a.flags.writeable = False
-    return a
 
 
 @dataclass(frozen=True, eq=False)

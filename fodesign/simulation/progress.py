@@ -1,11 +1,13 @@
-"""Progress of a long run on a terminal or a log: :func:`text_progress`."""
+"""Progress of a long run on a terminal or a log: :func:`text_progress` (drawn by the one
+printer, :class:`fodesign.progress.ProgressPrinter`)."""
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from typing import TextIO
+
+from fodesign.progress import ProgressPrinter
 
 __all__ = ["TextProgress", "text_progress"]
 
@@ -21,51 +23,27 @@ class TextProgress:
                  label: str) -> None:  # fmt: skip
         self.stream = stream
         self.delay = float(delay)
-        self.width = int(width)
         self.t_end = t_end
         self.label = label
-        isatty = getattr(stream, "isatty", None)
-        self.tty = bool(isatty()) if callable(isatty) else False
+        self._printer = ProgressPrinter(stream, label=label, width=width)
+        self.tty = self._printer.tty
         self._start = time.perf_counter()
         self._drawn = False
-        self._decile = -1
 
     def note(self, text: str) -> None:
         """One line of information (e.g. the resource estimate before a long run)."""
-        if self._drawn and self.tty:
-            self.stream.write("\n")
-        self.stream.write(f"{self.label}: {text}\n")
-        self.stream.flush()
+        self._printer.note(text, after_bar=self._drawn)
 
     def __call__(self, frac: float) -> None:
         el = time.perf_counter() - self._start
         if el < self.delay and not self._drawn:
             return
         frac = min(max(float(frac), 0.0), 1.0)
-        if self.tty:
-            self._bar(frac, el)
-        else:
-            self._line(frac)
-
-    def _bar(self, frac: float, el: float) -> None:
-        self._drawn = True
-        fill = int(round(self.width * frac))
         eta = el * (1.0 - frac) / frac if frac > 0 else float("nan")
-        self.stream.write(f"\r[{'#' * fill}{'.' * (self.width - fill)}] {100 * frac:5.1f}%  "
-                          f"{el:6.1f} s elapsed, ~{eta:5.1f} s left")  # fmt: skip
-        if frac >= 1.0:
-            self.stream.write("\n")
-        self.stream.flush()
-
-    def _line(self, frac: float) -> None:
-        decile = math.floor(10 * frac + 1e-9)
-        if decile < 1 or decile <= self._decile:  # a new tenth done (the start is no news)
-            return
-        self._drawn = True
-        self._decile = decile
         at = f" (t = {frac * self.t_end:.4g} s)" if self.t_end is not None else ""
-        self.stream.write(f"{self.label}: {100 * frac:.0f}%{at}\n")
-        self.stream.flush()
+        text = (f"{self._printer.bar(frac)} {100 * frac:5.1f}%  {el:6.1f} s elapsed, "
+                f"~{eta:5.1f} s left")  # fmt: skip
+        self._drawn |= self._printer.show(frac, text, f"{100 * frac:.0f}%{at}")
 
 
 def text_progress(

@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
-import sys
 import threading
 import time
 import uuid
@@ -26,6 +25,7 @@ from fodesign.atomic import check_output_dir, is_user_input, write_json, write_t
 from fodesign.errors import OutputPathError, ScenarioError, echo
 from fodesign.metrics import BAND, TRANSIENT
 from fodesign.options import integer, positive
+from fodesign.progress import ProgressPrinter
 from fodesign.sweep.draw import base_data, case_at, table_columns
 from fodesign.sweep.spec import Campaign, expand_path, load_campaign
 from fodesign.sweep.store import CaseStore, frame
@@ -51,23 +51,23 @@ def jobs(campaign: Campaign, indices: list[int]) -> list[dict]:
     return out
 
 
-def _bar(done: int, total: int, counts: dict, t0: float) -> str:
+def _bar(bar: str, done: int, total: int, counts: dict, t0: float) -> str:
     elapsed = time.perf_counter() - t0
     eta = elapsed / done * (total - done) if done else float("nan")
-    width = 30
-    fill = int(width * done / total) if total else width
     eta_s = "?" if eta != eta else f"{int(eta) // 60}:{int(eta) % 60:02d}"
-    return (f"\r[{'#' * fill}{'.' * (width - fill)}] {done}/{total} done, "
+    return (f"{bar} {done}/{total} done, "
             f"{counts['blowup']} blow-up, {counts['error']} error, ETA {eta_s}  ")  # fmt: skip
 
 
 class _Progress:
-    """Cases done / failed / ETA on stderr (or a callback ``progress(done, total, counts)``)."""
+    """Cases done / failed / ETA on stderr (or a callback ``progress(done, total, counts)``),
+    drawn by the one printer (:class:`fodesign.progress.ProgressPrinter`)."""
 
     def __init__(self, total: int, callback: Callable | bool | None) -> None:
         self.total, self.done, self.t0 = total, 0, time.perf_counter()
         self.counts = {"ok": 0, "blowup": 0, "error": 0}
         self.callback = callback
+        self.printer = ProgressPrinter(label="sweep")
 
     def update(self, row: dict) -> None:
         self.done += 1
@@ -78,17 +78,9 @@ class _Progress:
             self._draw()
 
     def _draw(self) -> None:
-        bar = _bar(self.done, self.total, self.counts, self.t0)
-        isatty = getattr(sys.stderr, "isatty", None)
-        if callable(isatty) and isatty():
-            sys.stderr.write(bar + ("\n" if self.done == self.total else ""))
-        else:  # a log: plain lines, at most one per 10 % (no carriage-return frames)
-            tenth = 10 * self.done // max(self.total, 1)
-            if tenth == getattr(self, "_tenth", -1) and self.done != self.total:
-                return
-            self._tenth = tenth
-            sys.stderr.write("sweep: " + bar.removeprefix("\r").strip() + "\n")
-        sys.stderr.flush()
+        frac = self.done / self.total if self.total else 1.0
+        text = _bar(self.printer.bar(frac), self.done, self.total, self.counts, self.t0)
+        self.printer.show(frac, text, text.strip())
 
 
 #: Seconds to open a TCP connection to ``--scheduler`` and to receive its Dask handshake.
@@ -193,19 +185,20 @@ def _connect(scheduler: str, worker_timeout: float):
     try:
         client.wait_for_workers(1, timeout=worker_timeout)
     except (TimeoutError, OSError):
-        _close(client)
+        close_client(client)
         msg = f"expected a scheduler with at least one worker, got none at {echo(scheduler)}"
         raise ScenarioError("--scheduler", f"{msg} within {worker_timeout:g} s "
                                            "(--worker-timeout)") from None  # fmt: skip
     except BaseException:
-        _close(client)
+        close_client(client)
         raise
     return client
 
 
-def _client(scheduler: str | None, workers: int | None, *,
+def dask_client(scheduler: str | None, workers: int | None, *,
             worker_timeout: float = WORKER_TIMEOUT):  # fmt: skip
-    """``(client, owned)``: a Client on ``scheduler``, or on a new LocalCluster we own."""
+    """``(client, owned)``: a Client on ``scheduler``, or on a new LocalCluster we own (the
+    campaign engine's one way to a Dask cluster, used by the tuner and the fair comparison)."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -378,7 +371,7 @@ def run(
             "scenario_hashes": {"base": scenario_sha256(base_data(camp))}}  # fmt: skip
     owned = False
     if todo and client is None:  # connect before writing anything: a bad address is exit 2
-        client, owned = _client(scheduler, workers, worker_timeout=worker_timeout)
+        client, owned = dask_client(scheduler, workers, worker_timeout=worker_timeout)
     try:
         if out is not None:
             _write_meta(out, camp, info)
@@ -391,7 +384,7 @@ def run(
         raise
     finally:
         if owned:
-            _close(client)
+            close_client(client)
         df = _finish(camp, rows, store, out, info, summary and not info["interrupted"])
     return df
 
@@ -493,17 +486,18 @@ def run_variants(
     keys = [f"fodesign-variant-{token}-{n}" for n in range(len(payloads))]
     owned = False
     if payloads and client is None:
-        client, owned = _client(scheduler, workers)
+        client, owned = dask_client(scheduler, workers)
     try:
         if payloads:
             _gather(client, payloads, keys, lambda row, _: (rows.append(row), bar.update(row)))
     finally:
         if owned:
-            _close(client)
+            close_client(client)
     return frame(rows)
 
 
-def _close(client) -> None:
+def close_client(client) -> None:
+    """Close ``client`` and the LocalCluster it owns, ignoring a cluster already going down."""
     cluster = getattr(client, "cluster", None)
     try:
         client.close()

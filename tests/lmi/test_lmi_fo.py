@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from lmi import LmiError, matignon
-from lmi.fo_lmi import fo_stable, fo_state_feedback, sector_lmi_dual_matrix
+from lmi.fo_feedback import fo_state_feedback
+from lmi.fo_lmi import fo_stable, sector_lmi_dual_matrix
 
 ALPHAS = (0.3, 0.5, 0.85, 0.99)
 DELTA = 0.02  # rad: matrices with an eigenvalue within DELTA of the sector boundary are excluded

@@ -9,7 +9,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from fodesign.scenario.model import FuzzySpec, frozen_array
+from fodesign.scenario.fields import frozen_array
+from fodesign.scenario.model import FuzzySpec
 from fodesign.symbolic import (
     basis_conditioning,
     basis_function,
