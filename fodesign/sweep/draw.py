@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fodesign.scenario.load import parse_yaml
+from fodesign.sweep.distributions import DISTRIBUTIONS
 from fodesign.sweep.spec import Campaign, Distribution, expand_path, get_at, leaf_size, set_at
 
 
@@ -50,12 +51,7 @@ def base_data(campaign: Campaign) -> dict:
 
 
 def _sample(d: Distribution, size: int | None, rng: np.random.Generator) -> object:
-    if d.kind == "choice":
-        return copy.deepcopy(d.args[int(rng.integers(len(d.args)))])
-    a, b = (np.asarray(x, dtype=float) for x in d.args)
-    fn = rng.uniform if d.kind == "uniform" else rng.normal
-    x = fn(a, b, size) if size else fn(float(a), float(b))
-    return [float(v) for v in x] if size else float(x)
+    return DISTRIBUTIONS[d.kind].sample(d.args, size, rng)
 
 
 def _cell_value(value: object) -> object:

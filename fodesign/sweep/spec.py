@@ -44,13 +44,13 @@ from fodesign.errors import ScenarioError, echo
 from fodesign.options import integer, name, positive
 from fodesign.scenario.baselines import default_data as baselines_defaults
 from fodesign.scenario.load import parse_yaml, scenario_from_data, scenario_text
+from fodesign.sweep.distributions import DISTRIBUTIONS
 
 BUILTIN_PACKAGE = "fodesign.sweep.builtin"
 TOP_KEYS = {
     "name", "description", "base", "t_end", "step", "method", "controller", "faults", "seed",
     "cases", "vary", "grid", "samples", "summary", "history", "engine", "fingerprint",
 }  # fmt: skip
-DISTRIBUTIONS = ("uniform", "normal", "choice")
 #: Metrics a summary map may show (keys of :func:`fodesign.metrics.trajectory_metrics`).
 METRICS = (
     "rmse", "rmse_after_transient", "settling_time", "overshoot_percent", "rejection_onset",
@@ -66,7 +66,8 @@ MAX_VALUES = 1_000
 
 @dataclass(frozen=True)
 class Distribution:
-    """One ``vary`` entry: ``kind`` in :data:`DISTRIBUTIONS`, its ``args`` and ``shared``."""
+    """One ``vary`` entry: ``kind`` in :data:`~fodesign.sweep.distributions.DISTRIBUTIONS`,
+    its validated ``args`` and ``shared``."""
 
     kind: str
     args: tuple
@@ -237,21 +238,6 @@ def leaf_size(value: object) -> int | None:
 
 
 # ----------------------------------------------------------------------------- sections
-def _bounds(raw: object, field: str, size: int | None) -> tuple:
-    if isinstance(raw, Sequence) and not isinstance(raw, str):
-        if size is None or len(raw) != size:
-            want = "a number" if size is None else f"a number or {size} numbers"
-            raise ScenarioError(field, f"expected {want}, got {echo(raw)}")
-        return tuple(float(_num(x, f"{field}[{k}]")) for k, x in enumerate(raw))
-    return (_num(raw, field),) * (size or 1) if size else _num(raw, field)
-
-
-def _num(x: object, field: str) -> float:
-    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
-        raise ScenarioError(field, f"expected a finite number, got {echo(x)}")
-    return float(x)
-
-
 def _distribution(raw: object, field: str, size: int | None) -> Distribution:
     if not isinstance(raw, Mapping):
         raise ScenarioError(field, f"expected a mapping such as {{uniform: [a, b]}}, got "
@@ -260,28 +246,14 @@ def _distribution(raw: object, field: str, size: int | None) -> Distribution:
     extra = [k for k in raw if k not in DISTRIBUTIONS and k != "shared"]
     if len(kinds) != 1 or extra:
         got = sorted(map(str, raw))
-        raise ScenarioError(field, f"expected exactly one of {list(DISTRIBUTIONS)} (and "
+        raise ScenarioError(field, f"expected exactly one of {DISTRIBUTIONS.names()} (and "
                                    f"optionally shared), got keys {got}")  # fmt: skip
     kind = kinds[0]
     shared = raw.get("shared", False)
     if not isinstance(shared, bool):
         raise ScenarioError(f"{field}.shared", f"expected true or false, got {echo(shared)}")
-    args = raw[kind]
-    f = f"{field}.{kind}"
-    if kind == "choice":
-        if not isinstance(args, Sequence) or isinstance(args, str) or not args:
-            raise ScenarioError(f, f"expected a non-empty list of values, got {echo(args)}")
-        return Distribution(kind, tuple(args), shared)
-    if not isinstance(args, Sequence) or isinstance(args, str) or len(args) != 2:
-        raise ScenarioError(f, f"expected a list of two entries, got {echo(args)}")
-    a, b = _bounds(args[0], f"{f}[0]", size), _bounds(args[1], f"{f}[1]", size)
-    pairs = zip(a, b, strict=True) if size else [(a, b)]
-    for lo, hi in pairs:
-        if kind == "uniform" and lo > hi:
-            raise ScenarioError(f, f"expected a <= b, got a = {lo:g}, b = {hi:g}")
-        if kind == "normal" and hi < 0:
-            raise ScenarioError(f, f"expected a standard deviation >= 0, got {hi:g}")
-    return Distribution(kind, (a, b), shared)
+    args = DISTRIBUTIONS[kind].validate(raw[kind], f"{field}.{kind}", size)
+    return Distribution(kind, args, shared)
 
 
 def _grid_values(raw: object, field: str) -> tuple:
@@ -353,12 +325,7 @@ def _valid(data: dict) -> str | None:
 
 
 def _center(d: Distribution, size: int | None, option: int = 0) -> object:
-    if d.kind == "choice":
-        return d.args[option]
-    a, b = d.args
-    if d.kind == "normal":
-        return list(a) if size else a
-    return [(x + y) / 2 for x, y in zip(a, b, strict=True)] if size else (a + b) / 2
+    return DISTRIBUTIONS[d.kind].center(d.args, size, option)
 
 
 def _check_paths(base: dict, vary, grid) -> None:
@@ -385,8 +352,9 @@ def _check_paths(base: dict, vary, grid) -> None:
                 opts = [(f"{field}[{k}]", v) for k, v in enumerate(spec)]
             else:
                 size = leaf_size(get_at(base, leaves[0]))
-                n = len(spec.args) if spec.kind == "choice" else 1
-                opts = [(f"{field}.choice[{k}]" if spec.kind == "choice" else field,
+                each = DISTRIBUTIONS[spec.kind].options  # every argument a value (choice)
+                n = len(spec.args) if each else 1
+                opts = [(f"{field}.{spec.kind}[{k}]" if each else field,
                          _center(spec, size, k)) for k in range(n)]  # fmt: skip
             entries.append((field, leaves, opts))
     center = copy.deepcopy(base)
