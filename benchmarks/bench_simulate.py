@@ -113,7 +113,7 @@ def run(label, scenario, repeat=1, **kw):
 def split_solver_time(sc, model, t_end, h, solver_wall, rhs_time, repeat=1) -> None:
     """The same solver with a constant f: history sums alone, then with the delay buffers."""
     from fodesign.fde import solve
-    from fodesign.fde.grid import sample
+    from fodesign.fde.delay_samples import sample
     from fodesign.fde.solve import _steps
     from fodesign.simulation.loops import _network_companions
 

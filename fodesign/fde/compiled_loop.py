@@ -2,7 +2,7 @@
 
 The C driver (``c/loop.c``, built by :mod:`.compiled_build`) runs the steps of one block; this
 module prepares each block what the Python loop computes per block too -- the cubic stencils
-of y(t − d) and of the running integral (:func:`~fodesign.fde.grid.stencils`), f_0's start
+of y(t − d) and of the running integral (:func:`~fodesign.fde.delay_samples.stencils`), f_0's start
 weights -- hands it every array of the run (the :class:`~.soe_history.SoeHistory` state, the
 delay ring buffers of :class:`~.delays.Aux`, the output), calls progress between blocks, and
 turns the driver's status into a :class:`~.base.BlowUp`.  A delay or window that fails at
@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 
 from .base import BlowUp
+from .delay_samples import Samples, stencils
 from .exceptions import FdeInputError
-from .grid import Samples, stencils
 from .soe_history import START_BLOCK
 
 _LL, _D, _P = ctypes.c_longlong, ctypes.c_double, ctypes.c_void_p

@@ -15,7 +15,7 @@ evaluation reuses the gathered values when no stencil reaches node m.
 Short-memory runs pass ``Y=None``: y (its delayed components only) and G then live in ring
 buffers of ceil(max d / h, max τ / h) + 5 rows (row m at m mod rows), the window the largest
 delay over the horizon needs, and vector d, τ are evaluated again per block instead of stored
-(:func:`~fodesign.fde.grid.sample` with ``keep=False``), so memory does not grow with N
+(:func:`~fodesign.fde.delay_samples.sample` with ``keep=False``), so memory does not grow with N
 (a scalar d or τ keeps its N values: one number per step).
 """
 
@@ -26,7 +26,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .grid import CHUNK, LAZY_CHUNK, sample, stencils
+from .delay_samples import CHUNK, LAZY_CHUNK, sample, stencils
 from .interp import interp_scalar, interp_vector, stencil
 
 __all__ = ["Aux", "interp_scalar", "interp_vector", "stencil"]

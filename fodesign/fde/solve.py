@@ -93,7 +93,7 @@ def solve(
         ``d(t)`` ≥ 0, scalar or per component (the same shape at every t);
         y_delayed[j] = y_j(t − d_j(t)) by cubic interpolation (the current step's estimate is
         a node when d < h; t − d ≤ 0 gives y0).  Depending on t only, ``delay`` and ``window``
-        are evaluated at every grid time before the time loop (:mod:`fodesign.fde.grid`):
+        are evaluated at every grid time before the time loop (:mod:`fodesign.fde.delay_samples`):
         through their attribute ``grid`` if they have one (``grid(ts)`` for a 1-D array of
         times → shape (len(ts),) or (len(ts), dim), e.g. a mapped CasADi Function), else one
         call per time.  A bad value, or an exception of the function, is raised when the time

@@ -124,7 +124,7 @@ def time_function(fn: ca.Function, has: np.ndarray) -> Callable | None:
         return mapped(fn, n)(ts)[0].reshape(n, -1).copy()
 
     value.grid = grid  # type: ignore[attr-defined]  (fodesign.fde.solve looks for it)
-    # a function of t alone: the solver may reuse its samples on the same grid (fde.grid)
+    # a function of t alone: the solver may reuse its samples on the same grid (fde.delay_samples)
     value.cache_token = (fn, has.tobytes())  # type: ignore[attr-defined]
     return value
 

@@ -41,8 +41,8 @@ BYTES_PER_STEP_STATE = 48
 #: Bytes per grid row independent of the states: kernels (3 x 2 x 8 B per order), their FFT
 #: transforms (2 x 2 x 16 B) and the temporaries of their evaluation.
 BYTES_PER_STEP = 200
-#: Rows of the solver's sample/stencil blocks (fodesign.fde.grid.CHUNK) and their bytes per row
-#: and state (two mapped samples, 16 B, and stencils): measured 17, estimated 24.
+#: Rows of the solver's sample/stencil blocks (fodesign.fde.delay_samples.CHUNK) and their
+#: bytes per row and state (two mapped samples, 16 B, and stencils): measured 17, estimated 24.
 CHUNK_ROWS = 4096
 #: Bytes per state of a short-memory run besides its history and saved rows: the delay ring
 #: buffer (rows of the largest delay, 0.5 s at h = 1e-3 in the paper's models), the mapped
@@ -147,7 +147,8 @@ def estimate_run(t_end: float, step: float, states: int, *, evals_per_step: floa
     every = max(int(save_every), 1)  # the solver's count: every k-th row and the last one
     saved = math.floor(steps / every) + 1.0 + (1.0 if steps % every else 0.0)
     kept = saved * BYTES_PER_SAVED_ROW_STATE * states
-    # every row kept: the solver also keeps every row's d(t), tau(t) samples (fde.grid.sample)
+    # every row kept: the solver also keeps every row's d(t), tau(t) samples
+    # (fde.delay_samples.sample)
     full = rows * BYTES_PER_CHUNK_STATE * states if int(save_every) == 1 else 0.0
     need = hist + kept + full + BYTES_PER_STATE_SHORT * states + BYTES_FIXED
     if compiled:

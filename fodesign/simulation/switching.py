@@ -6,7 +6,7 @@ scenario with that mode's edges, so the observer (6)-(7) and the law (9) of ever
 the active graph -- and a right-hand side that calls the active mode's loop at each time.
 
 Switching instants on the grid: the solver evaluates f only at grid times t_m = m·h
-(:mod:`fodesign.fde.grid`). The dwell time is rounded to a whole number of steps,
+(:mod:`fodesign.fde.delay_samples`). The dwell time is rounded to a whole number of steps,
 m_d = max(1, round(dwell / h)), so the switches are the grid points t = j·m_d·h and the mode
 is a function of the step index, σ(t_m) = seq[m // m_d] with m = round(t_m / h): no switch
 falls between two grid points, and rounding t/h removes the float error of t_m. The signal is

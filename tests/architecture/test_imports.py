@@ -1,149 +1,56 @@
-"""The import graph DESIGN.md asks for, checked on the source (every import, including the ones
-inside functions), and the weight of a light import.
+"""The import rules of docs/architecture.md, checked on the source (every import, including the
+ones inside functions; :mod:`tests.architecture.checker` does the reading), and the weight of a
+light import.
 
 Packages: fodesign's subsystems (``fodesign.<name>`` and its submodules), ``lmi`` and
-``codegen``; ``core`` is the foundation every layer may use (errors, options, registry, atomic
-writes, versions).
+``codegen``; ``core`` is the foundation every layer may use (the modules the table's first row
+lists). The table is read from the docs, so the test and the docs cannot disagree.
 """
 
 from __future__ import annotations
 
-import ast
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from tests.architecture import checker
+
 ROOT = Path(__file__).resolve().parents[2]
-CORE = {"errors", "options", "registry", "atomic", "versions", "compiler"}
-PACKAGES = (
-    "scenario", "graph", "symbolic", "fde", "simulation", "metrics", "baselines", "check",
-    "compare", "report", "cli", "codegen", "lmi", "sweep", "tune",
-)  # fmt: skip
-#: Arrows DESIGN forbids outright (besides any cycle): the pure packages stay pure, and the
-#: simulator takes its controller as an object (the composition roots wire the C one in).
-FORBIDDEN = {
-    "fde": set(PACKAGES) - {"fde"},
-    "lmi": set(PACKAGES) - {"lmi"} | {"core"},
-    "simulation": {"codegen", "report", "cli", "sweep", "tune", "check", "compare"},
-    "scenario": set(PACKAGES) - {"scenario", "fde", "lmi"},
-    "compare": {"report", "cli"},  # after metrics, before the report that renders its results
-}
+CORE, ALLOWED = checker.allowed_from_table((ROOT / "docs" / "architecture.md").read_text())
+IMPORTS = checker.project_imports(ROOT)
 
 
-def package_of(module: str) -> str | None:
-    """The package a dotted module name belongs to (None: outside the project)."""
-    parts = module.split(".")
-    if parts[0] in ("lmi", "codegen"):
-        return parts[0]
-    if parts[0] != "fodesign" or len(parts) == 1:
-        return None
-    if parts[1].startswith("cli_"):  # a subcommand's module is part of the composition root
-        return "cli"
-    return "core" if parts[1] in CORE else parts[1]
-
-
-def _module_name(path: Path) -> str:
-    rel = path.relative_to(ROOT).with_suffix("")
-    parts = list(rel.parts)
-    if parts[-1] == "__init__":
-        parts.pop()
-    return ".".join(parts)
-
-
-def _imports(path: Path, mod: str | None = None) -> set[str]:
-    """Every module an import statement in ``path`` names, anywhere in the file."""
-    mod = mod or _module_name(path)
-    pkg = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
-    out: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.Import):
-            out.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = pkg.split(".")
-                base = base[: len(base) - (node.level - 1)]
-                target = ".".join([*base, node.module] if node.module else base)
-            else:
-                target = node.module or ""
-            out.add(target)
-            # ``from fodesign import simulation`` imports the submodule
-            out.update(f"{target}.{a.name}" for a in node.names)
-    return out
-
-
-def package_graph() -> dict[str, dict[str, set[str]]]:
-    """``{importer: {imported: {files...}}}`` between packages."""
-    graph: dict[str, dict[str, set[str]]] = {}
-    for top in ("fodesign", "lmi", "codegen"):
-        for path in sorted((ROOT / top).rglob("*.py")):
-            src = package_of(_module_name(path))
-            if src is None:
-                continue
-            for target in _imports(path):
-                dst = package_of(target)
-                if dst is None or dst == src or (target.count(".") == 0 and dst is None):
-                    continue
-                if target in ("fodesign",):
-                    continue
-                # ``from fodesign.x import name``: the name may be a module or an object; both
-                # count against x, which is what the first part already says
-                graph.setdefault(src, {}).setdefault(dst, set()).add(str(path.relative_to(ROOT)))
-    return graph
-
-
-def _cycles(graph: dict[str, dict[str, set[str]]]) -> list[list[str]]:
-    out, seen = [], set()
-
-    def visit(node: str, stack: list[str]) -> None:
-        for nxt in graph.get(node, {}):
-            if nxt in stack:
-                cyc = stack[stack.index(nxt) :] + [nxt]
-                key = frozenset(cyc)
-                if key not in seen:
-                    seen.add(key)
-                    out.append(cyc)
-            elif len(stack) < 12:
-                visit(nxt, [*stack, nxt])
-
-    for start in graph:
-        visit(start, [start])
-    return out
-
-
-def test_no_import_cycle_between_packages():
-    graph = package_graph()
-    cycles = _cycles(graph)
-    detail = [
-        " -> ".join(c) + "  (" + "; ".join(
-            f"{a}->{b}: {sorted(graph[a][b])[0]}" for a, b in zip(c, c[1:], strict=False)
-        ) + ")"
-        for c in cycles
-    ]  # fmt: skip
-    assert not cycles, "import cycles:\n" + "\n".join(detail)
+def test_table_lists_every_package_and_the_foundation_exists():
+    graph = checker.package_graph(IMPORTS, CORE)
+    seen = set(graph) | {d for dsts in graph.values() for d in dsts}
+    assert seen - set(ALLOWED) == set(), "packages missing from docs/architecture.md"
+    assert len(ALLOWED) >= 16 and {"core", "lmi", "fde", "report", "cli"} <= set(ALLOWED)
+    assert all((ROOT / "fodesign" / f"{m}.py").is_file() for m in CORE), sorted(CORE)
 
 
 def test_no_forbidden_arrow():
-    graph = package_graph()
-    bad = [
-        f"{src} -> {dst} ({sorted(files)[0]})"
-        for src, dsts in graph.items()
-        for dst, files in dsts.items()
-        if dst in FORBIDDEN.get(src, ())
-    ]
-    assert not bad, "arrows DESIGN forbids:\n" + "\n".join(bad)
+    bad = checker.forbidden_arrows(checker.package_graph(IMPORTS, CORE), ALLOWED)
+    assert not bad, "arrows docs/architecture.md forbids:\n" + "\n".join(bad)
 
 
-def test_checker_sees_function_level_and_relative_imports(tmp_path):
-    """The AST walk finds imports hidden inside functions and resolves relative ones (facts the
-    cycle test relies on)."""
-    f = tmp_path / "x.py"
-    f.write_text("import os\ndef f():\n    from fodesign.report import build\n"
-                 "    from ..graph import laplacian\n")  # fmt: skip
-    found = _imports(f, "fodesign.simulation.driver")
-    assert {"fodesign.report", "fodesign.report.build", "fodesign.graph"} <= found
-    assert {package_of(m) for m in found} == {None, "report", "graph"}
+def test_no_import_cycle_between_packages():
+    graph = checker.package_graph(IMPORTS, CORE)
+    cycles = checker.cycles({k: set(v) for k, v in graph.items()})
+    assert not cycles, f"package cycles: {cycles}"
+
+
+def test_no_import_cycle_between_modules():
+    cycles = checker.cycles(checker.module_graph(IMPORTS))
+    assert not cycles, "module cycles (function-level imports counted):\n" + "\n".join(
+        " <-> ".join(c) for c in cycles
+    )
+
+
+def test_no_private_name_across_packages():
+    bad = checker.private_imports(IMPORTS, CORE)
+    assert not bad, "private names imported across packages:\n" + "\n".join(bad)
 
 
 def _loaded_after(statement: str) -> set[str]:

@@ -227,7 +227,7 @@ def test_history_error_bound_scales_with_the_solution_size():
 
 def test_lazy_samples_reproduce_the_stored_ones():
     # short-memory runs re-evaluate vector d, τ per block instead of storing N rows
-    from fodesign.fde.grid import CHUNK, sample
+    from fodesign.fde.delay_samples import CHUNK, sample
 
     def tau(t):
         return np.array([0.0, 0.3 * np.sin(t), 0.2 + 0.1 * np.cos(3 * t)])

@@ -1,4 +1,4 @@
-"""d(t) and τ(t) sampled on the grid before the loop (fodesign/fde/grid.py).
+"""d(t) and τ(t) sampled on the grid before the loop (fodesign/fde/delay_samples.py).
 
 The sampled/vectorised path must give what per-step evaluation gives: the ``grid`` attribute
 the same bits as plain calls, the per-component (vector) stencils with their caching the same
