@@ -82,12 +82,12 @@ def test_interval_reexports_its_parts():
     assert isinstance(interval.Interval(0.0, 1.0), interval_arith.Interval)
 
 
-def test_fo_lmi_still_exports_the_state_feedback():
+def test_state_feedback_lives_in_fo_feedback_only():
+    """lmi exports it from lmi.fo_feedback; lmi.fo_lmi (which fo_feedback builds on) no longer
+    re-exports it, so the two modules do not import each other (issue 22)."""
     for name in ("FoStateFeedback", "UncontrollableMode", "fo_state_feedback"):
-        assert getattr(fo_lmi, name) is getattr(fo_feedback, name) is getattr(lmi, name)
-        assert name in fo_lmi.__all__
-    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
-        fo_lmi.nothing  # noqa: B018
+        assert getattr(fo_feedback, name) is getattr(lmi, name)
+        assert name not in fo_lmi.__all__ and not hasattr(fo_lmi, name)
 
 
 def test_every_public_lmi_name_resolves_to_its_module():
