@@ -48,6 +48,30 @@ def test_no_import_cycle_between_modules():
     )
 
 
+#: Longest module, in lines.
+MAX_LINES = 500
+#: Temporary exceptions, each to be split by issue #22 (the typed results through the middle
+#: layer rewrite metrics, tune and fair; the sweep and network modules follow) -- a file may
+#: only shrink here: its entry is its length today.
+LONG_FILES = {
+    "fodesign/metrics.py": 556,  # issue #22: RunMetrics and the report's typed layer
+    "fodesign/tune.py": 773,  # issue #22: typed tune results
+    "fodesign/compare/fair.py": 736,  # issue #22: typed fair-comparison results
+    "fodesign/sweep/spec.py": 554,  # issue #22: typed campaign jobs and rows
+    "fodesign/sweep/runner.py": 544,  # issue #22: typed campaign jobs and rows
+    "fodesign/symbolic/network.py": 549,  # issue #22: not split yet
+    "codegen/embedded.py": 501,  # issue #22: not split yet
+}
+
+
+def test_no_file_over_500_lines():
+    long = checker.long_files(ROOT, MAX_LINES)
+    grown = {f: n for f, n in long.items() if n > LONG_FILES.get(f, MAX_LINES)}
+    assert not grown, f"files over {MAX_LINES} lines (split them): {grown}"
+    stale = sorted(f for f in LONG_FILES if f not in long)
+    assert not stale, f"no longer over {MAX_LINES} lines: drop them from LONG_FILES: {stale}"
+
+
 def test_no_private_name_across_packages():
     bad = checker.private_imports(IMPORTS, CORE)
     assert not bad, "private names imported across packages:\n" + "\n".join(bad)

@@ -12,15 +12,8 @@ import pytest
 import yaml
 
 from fodesign.cli import main
-from fodesign.scenario.load import (
-    BASES,
-    CONTROLLER_KEYS,
-    INITIAL_KEYS,
-    LEADER_INFO,
-    load_scenario,
-    parse_yaml,
-    scenario_text,
-)
+from fodesign.scenario.load import load_scenario, parse_yaml, scenario_text
+from fodesign.scenario.load_control import BASES, CONTROLLER_KEYS, INITIAL_KEYS, LEADER_INFO
 from fodesign.scenario.synthetic import scaled_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
