@@ -81,7 +81,7 @@ def test_cli_reports_an_unwritable_cache_in_one_line(tmp_path):
 #: What codegen may import from fodesign (DESIGN: scenario <- graph <- symbolic <- codegen).
 ALLOWED = ("fodesign.scenario", "fodesign.symbolic", "fodesign.errors", "fodesign.atomic",
            "fodesign.options", "fodesign.versions", "fodesign.fde",
-           "fodesign.compiler")  # fmt: skip
+           "fodesign.compiler", "fodesign.solver_names")  # fmt: skip
 
 
 def _imports(path: Path) -> set[str]:
