@@ -10,7 +10,7 @@ It renders ``report.fair_comparison`` (the ``fair_comparison`` dict of ``metrics
 from __future__ import annotations
 
 from fodesign.compare import stats
-from fodesign.report.document import (
+from fodesign.document import (
     Callout,
     Paragraph,
     Section,
@@ -23,7 +23,7 @@ from fodesign.report.document import (
     rich,
     status,
 )
-from fodesign.report.fair_figures import SECTION_PREFIX, label
+from fodesign.report.figures.fair import SECTION_PREFIX, label
 from fodesign.report.fmt import num, seconds
 from fodesign.report.sections.registry import SECTIONS
 
