@@ -13,25 +13,21 @@ from typing import Any
 
 import numpy as np
 
+from fodesign import options
+from fodesign.errors import ScenarioError
+from fodesign.solver_names import ENGINES, SOE_TOL_MAX, SOE_TOL_MIN
+
 from .base import HISTORIES, METHODS, WINDOW_POLICIES
 from .exceptions import FdeInputError
-from .soe import TOL_MAX, TOL_MIN
-
-#: ``engine`` of :func:`fodesign.fde.solve`: where the time loop runs.
-ENGINES = ("auto", "python", "c")
 
 
 def positive(name: str, value: Any, *, allow_inf: bool = False) -> float:
-    """``value`` as a float > 0 (finite unless ``allow_inf``)."""
-    if isinstance(value, bool):
-        raise FdeInputError(name, f"expected a positive number, got {value!r}")
+    """``value`` as a float > 0 (finite unless ``allow_inf``): the foundation's check
+    (:func:`fodesign.options.positive`), reported as the solver's :class:`FdeInputError`."""
     try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise FdeInputError(name, f"expected a positive number, got {value!r}") from None
-    if not (v > 0.0) or (math.isinf(v) and not allow_inf):
-        raise FdeInputError(name, f"expected a positive finite number, got {value!r}")
-    return v
+        return options.positive(value, name, allow_inf=allow_inf)
+    except ScenarioError as exc:
+        raise FdeInputError(exc.field, exc.message) from None
 
 
 def steps(t_end: float, h: float) -> int:
@@ -131,9 +127,9 @@ def check_options(
     if not isinstance(history, str) or history not in names:
         raise FdeInputError("history", f"expected one of {names}, got {history!r}")
     soe_tol = positive("soe_tol", soe_tol)
-    if not TOL_MIN <= soe_tol <= TOL_MAX:
+    if not SOE_TOL_MIN <= soe_tol <= SOE_TOL_MAX:
         raise FdeInputError(
-            "soe_tol", f"expected a value in [{TOL_MIN:g}, {TOL_MAX:g}], got {soe_tol!r}"
+            "soe_tol", f"expected a value in [{SOE_TOL_MIN:g}, {SOE_TOL_MAX:g}], got {soe_tol!r}"
         )
     memory_budget = positive("memory_budget", memory_budget, allow_inf=True)
     save_every = _count("save_every", save_every)
