@@ -112,11 +112,12 @@ def _is_number(x: object) -> bool:
 
 def _as_set(leaf: tuple, dist: Distribution, value: object) -> object:
     """What a case writes at ``leaf``: the drawn value, except a fault bias drawn from a
-    ``choice`` of forms (an expression among them), written ``{one_of: forms, pick: k}`` so
-    every case keeps one formulation (:mod:`fodesign.symbolic.parameters`) and the picked
-    form is a number of ``p``; the table keeps the drawn value."""
+    ``choice`` (a kind with ``options``) of forms, an expression among them: written
+    ``{one_of: forms, pick: k}``, so every case keeps one formulation
+    (:mod:`fodesign.symbolic.parameters`) and the picked form is a number of ``p``; the table
+    keeps the drawn value."""
     bias = len(leaf) >= 3 and leaf[-1] == "bias" and leaf[-3] == "faults"
-    if dist.kind != "choice" or not bias or all(map(_is_number, dist.args)):
+    if not DISTRIBUTIONS[dist.kind].options or not bias or all(map(_is_number, dist.args)):
         return value
     return {"one_of": copy.deepcopy(list(dist.args)), "pick": dist.args.index(value)}
 
