@@ -9,6 +9,7 @@ byte changed outside ``--out`` and the user's files byte-identical.
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import os
 import socket
@@ -520,3 +521,42 @@ def test_a_fault_after_t_end_is_a_warning(tmp_path, capsys):
                       str(out)], capsys)  # fmt: skip
     assert_clean(res, 0)
     assert "warning" not in res.err
+
+
+# ----------------------------------------------------------------------------- 13. tune files
+def _nan_gain(d: dict) -> str:
+    text = json.dumps(d)
+    return text.replace(json.dumps(d["gains"]["baselines.pid.kp"]), "[NaN, 1.0, 1.0]")
+
+
+@pytest.mark.parametrize(
+    ("edit", "slot", "says"),
+    [
+        (lambda d: d.__setitem__("tuning_seeds", ["0", "1"]), "pid", "tuning_seeds[0]"),
+        (lambda d: d["tuning_seeds"].append(1003), "pid", "evaluation seeds"),
+        (_nan_gain, "pid", "NaN"),
+        (lambda d: d["gains"]["baselines.pid.kd"].pop(), "pid", "gains.baselines.pid.kd"),
+        (lambda d: "[" * 100_000 + "]" * 100_000, "pid", "nested"),
+        (lambda d: " " * (2 << 20), "pid", "MiB"),
+        (None, "symbolic", "controller"),  # a PID file in the proposed law's slot
+    ],
+    ids=["string-seeds", "evaluation-seed", "nan-gain", "short-gains", "deep", "huge", "slot"],
+)
+def test_tune_files_are_validated_before_any_simulation(tmp_path, capsys, edit, slot, says):
+    from fodesign.compare.fair import shipped_files
+
+    tuned = tmp_path / "tuned"
+    tuned.mkdir()
+    for (sc, ctrl), path in shipped_files(["repaired", "moving"]).items():
+        (tuned / f"{sc}-{ctrl}.json").write_bytes(Path(path).read_bytes())
+    pid = json.loads((tuned / "repaired-pid.json").read_text())
+    text = edit(pid) if edit is not None else None
+    bad = tuned / f"repaired-{slot}.json"
+    bad.write_text(text if isinstance(text, str) else json.dumps(pid))
+    before, out = snapshot(tuned), tmp_path / "out"
+    res = run_inproc(["report", "repaired", "--quick", "--tuned", str(tuned), "--out", str(out),
+                      "-q"], capsys)  # fmt: skip
+    assert_clean(res, 2, "--tuned")
+    assert bad.name in res.err and says in res.err, res.err
+    assert res.seconds < 30, "refused before any simulation"
+    assert not out.exists() and snapshot(tuned) == before
