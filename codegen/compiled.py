@@ -38,6 +38,7 @@ from codegen.build import STRICT_CFLAGS, build_key, compile_library, find_compil
 from codegen.errors import CodegenError
 from codegen.generate import GeneratedController, generate_controller
 from fodesign.atomic import write_json
+from fodesign.compiler import verified_library
 from fodesign.scenario.model import Scenario
 from fodesign.symbolic import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS
 
@@ -320,6 +321,8 @@ def library_for(generated: GeneratedController, *, cc: str | None = None) -> Pat
                 ok = json.loads(stamp.read_text(encoding="utf-8")) == want
             except ValueError:
                 ok = False
+            # the library's bytes as built: a replaced .so (foreign ELF, empty) is rebuilt
+            ok = ok and verified_library(lib)
         if not ok or not generated.reused:
             compile_library([generated.source], lib, cc=cc, include_dirs=[generated.directory])
             write_json(stamp, want)

@@ -9,6 +9,12 @@ gcc and clang with ``-Wall -Wextra -Werror -pedantic``, and the tests keep it th
 (``platformdirs.user_cache_dir("fodesign")``, e.g. ``~/.cache/fodesign`` on Linux); one that
 cannot be created or written is an :class:`fodesign.errors.OutputPathError` naming the
 variable.
+
+**Verified loads** (issue 25, class 12). :func:`compile_library` records the SHA-256 of every
+library it writes beside it (``<library>.sha256``); a cache loads a library only when
+:func:`verified_library` says its bytes still have that hash, and rebuilds it otherwise (a
+foreign ELF, an empty or a random file, a build of another version), so a damaged cache
+repairs itself instead of failing in ``dlopen``.
 """
 
 from __future__ import annotations
@@ -22,8 +28,8 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from fodesign.atomic import check_output_dir, write_bytes
-from fodesign.errors import OutputPathError
+from fodesign.atomic import check_output_dir, write_bytes, write_text
+from fodesign.errors import OutputPathError, ScenarioError, echo
 
 #: Environment variable naming the cache directory (default: the platform's user cache dir).
 CACHE_ENV = "FODESIGN_CACHE_DIR"
@@ -33,6 +39,8 @@ STRICT_CFLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", 
 SHARED_FLAGS = ("-shared",)
 #: Libraries linked last.
 LIBS = ("-lm",)
+#: Suffix of the file beside a library that records its SHA-256 (:func:`verified_library`).
+DIGEST_SUFFIX = ".sha256"
 
 
 class CodegenError(RuntimeError):
@@ -101,9 +109,16 @@ def find_compiler(cc: str | None = None) -> list[str]:
     ------
     CompilerNotFoundError
         When the program is not found.
+    fodesign.errors.ScenarioError
+        ``CC`` (or ``cc``) that is not shell syntax (an unclosed quote): exit 2 naming it.
     """
     spec = cc if cc is not None else os.environ.get("CC") or "cc"
-    cmd = shlex.split(spec)
+    try:
+        cmd = shlex.split(spec)
+    except ValueError as exc:  # CC="gcc '": bad input, not a missing compiler
+        field = "cc" if cc is not None else "CC"
+        raise ScenarioError(field, f"expected a compiler command in shell syntax, got "
+                                   f"{echo(spec)} ({exc})") from None  # fmt: skip
     if not cmd or shutil.which(cmd[0]) is None:
         raise CompilerNotFoundError(
             f"cc: expected a C compiler on PATH (argument, $CC or 'cc'), got {spec!r}"
@@ -172,5 +187,32 @@ def compile_library(
         proc = subprocess.run(args, capture_output=True, text=True, check=False)
         if proc.returncode != 0 or proc.stderr.strip():
             raise CompileError(args, proc.stderr or f"exit code {proc.returncode}")
-        write_bytes(output, built.read_bytes(), mode=0o755)
+        data = built.read_bytes()
+        write_bytes(output, data, mode=0o755)
+        # after the library: a reader between the two renames sees a mismatch and rebuilds
+        write_text(digest_path(output), hashlib.sha256(data).hexdigest() + "\n")
     return output
+
+
+def digest_path(library: str | os.PathLike) -> Path:
+    """The file beside ``library`` that records its SHA-256 (``<library>.sha256``)."""
+    p = Path(library)
+    return p.with_name(p.name + DIGEST_SUFFIX)
+
+
+def verified_library(library: str | os.PathLike) -> bool:
+    """Whether ``library`` is a regular file whose SHA-256 is the one :func:`compile_library`
+    recorded when it built it (False for a missing, replaced, truncated or unrecorded one:
+    the caller rebuilds it)."""
+    p = Path(library)
+    try:
+        if p.is_symlink() or not p.is_file():
+            return False
+        want = digest_path(p).read_text(encoding="ascii").strip()
+        h = hashlib.sha256()
+        with open(p, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    except (OSError, UnicodeDecodeError):
+        return False
+    return h.hexdigest() == want

@@ -30,6 +30,7 @@ from fodesign.compiler import (
     compile_library,
     compiler_identity,
     find_compiler,
+    verified_library,
     writable_cache,
 )
 from fodesign.errors import FodesignError
@@ -208,7 +209,7 @@ def _cached_library(key: str, name: str, build: Callable[[Path, Path], None]):
         lib = _LOADED.get(key)
         if lib is None:
             target = writable_cache() / "fde" / key / name
-            if not target.is_file():
+            if not cache_intact(target):
                 target.parent.mkdir(parents=True, exist_ok=True)
                 with tempfile.TemporaryDirectory(dir=target.parent, prefix=".gen.") as tmp:
                     build(Path(tmp), target)
@@ -217,6 +218,13 @@ def _cached_library(key: str, name: str, build: Callable[[Path, Path], None]):
             _LOADED[key] = lib
         LOAD_STATS["compiled" if built else "cache_hits"] += 1
     return lib, built
+
+
+def cache_intact(target: Path) -> bool:
+    """Whether the cached library ``target`` may be loaded: its bytes have the SHA-256 recorded
+    when it was built (:func:`fodesign.compiler.verified_library`); else it is rebuilt (a
+    foreign ELF, an empty or random file would fail in ``dlopen``, issue 25 class 12)."""
+    return verified_library(target)
 
 
 #: The row evaluator (``fde_rows``) of :func:`row_function`.

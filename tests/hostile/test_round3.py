@@ -560,3 +560,47 @@ def test_tune_files_are_validated_before_any_simulation(tmp_path, capsys, edit, 
     assert bad.name in res.err and says in res.err, res.err
     assert res.seconds < 30, "refused before any simulation"
     assert not out.exists() and snapshot(tuned) == before
+
+
+# ----------------------------------------------------------------------------- 12. the caches
+def _damage(libs: list[Path]) -> None:
+    """The first library replaced by a foreign ELF (another cached library: it loads, but has
+    none of the expected symbols), the second by random bytes, a third (if any) emptied."""
+    foreign = libs[-1].read_bytes()
+    libs[0].write_bytes(foreign)
+    libs[1].write_bytes(np.random.default_rng(0).bytes(4096))
+    if len(libs) > 2:
+        libs[2].write_bytes(b"")
+
+
+@pytest.mark.parametrize(
+    ("extra", "under"),
+    [(["--history", "soe", "--engine", "c"], "fde"), (["--controller", "c"], "codegen")],
+    ids=["solver-loop", "codegen-controllers"],
+)
+def test_a_damaged_cached_library_is_rebuilt(tmp_path, capsys, monkeypatch, extra, under):
+    from fodesign.compiler import verified_library
+    from fodesign.fde import compiled_build
+
+    monkeypatch.setenv("FODESIGN_CACHE_DIR", str(tmp_path / "cache"))  # what run_limited uses
+    monkeypatch.setattr(compiled_build, "_LOADED", {})  # build into this cache, not from memory
+    cmd = ["simulate", "repaired", "--t-end", "0.02", "--no-plots", *extra]
+    assert run_inproc([*cmd, "--out", str(tmp_path / "warm")], capsys).code == 0
+    libs = sorted((tmp_path / "cache" / under).rglob("*.so"))
+    assert len(libs) >= 2 and all(verified_library(p) for p in libs)
+    _damage(libs)
+    assert not any(verified_library(p) for p in libs[:2])
+    res = run_limited([*cmd, "--out", str(tmp_path / "again")], tmp_path)  # a fresh dlopen
+    assert_clean(res, 0)
+    assert all(verified_library(p) for p in libs), "every damaged library rebuilt"
+    assert (tmp_path / "again" / "trajectory.npz").is_file()
+
+
+def test_a_compiler_command_that_is_not_shell_syntax_names_cc(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("CC", "gcc '")
+    monkeypatch.setenv("FODESIGN_CACHE_DIR", str(tmp_path / "cache"))
+    out = tmp_path / "out"
+    res = run_inproc(["simulate", "repaired", "--t-end", "0.02", "--no-plots", "--history", "soe",
+                      "--out", str(out)], capsys)  # fmt: skip
+    assert_clean(res, 2, "CC")
+    assert "gcc '" in res.err and listing(out) == []
