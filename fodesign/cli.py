@@ -199,6 +199,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     controller = _compiled_controllers(scenario) if args.controller == "c" else args.controller
     if not args.no_faults and args.t_end is None:  # --t-end shorter than a fault: deliberate
         _warn_late_faults(scenario, t_end)
+    if args.t_end is None:
+        _warn_long_delays(scenario, t_end)
     try:
         traj = simulate(scenario, controller=controller, faults=not args.no_faults,
                         t_end=t_end, step=step, method=args.method, save_every=every,
@@ -219,7 +221,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     print(
         f"{scenario.name}: {traj.controller} controller, {traj.options['method']}, "
         f"history {traj.options['history']} ({traj.options['solver_stats']['engine']} loop), "
-        f"h = {step:g} s, t = {traj.t[-1]:g} of {t_end:g} s, wall {traj.wall_time:.2f} s"
+        f"h = {traj.options['step']:g} s{_shortened(step, traj.options['step'], t_end)}, "
+        f"t = {traj.t[-1]:g} of {t_end:g} s, wall {traj.wall_time:.2f} s"
     )
     if len(final) <= 12:
         each = "  ".join(f"{nm} {d:.3g}" for nm, d in zip(lay.follower_names, final, strict=True))
@@ -247,6 +250,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 CODEGEN_FILES = ("*.h", "*.c", "Makefile", "README.md", "*_manifest.json")
 
 
+def _shortened(asked: float, used: float, t_end: float) -> str:
+    """`` (step 0.7 shortened: 2 equal steps end at t_end)`` when the grid changed the step."""
+    if used == asked:
+        return ""
+    return f" (step {asked:g} shortened: {round(t_end / used)} equal steps end at t_end)"
+
+
 def _warn_late_faults(scenario, t_end: float) -> None:
     """A scenario whose fault starts at or after its own t_end: say so once (stderr, exit 0)."""
     late = [f"followers[{i}].faults[{k}].start" for i, f in enumerate(scenario.followers)
@@ -256,6 +266,34 @@ def _warn_late_faults(scenario, t_end: float) -> None:
         what = "this fault never acts" if len(late) == 1 else "these faults never act"
         print(f"fodesign: warning: {', '.join(late[:2])}{more}: not before simulation.t_end "
               f"({t_end:g} s): {what}", file=sys.stderr)  # fmt: skip
+
+
+def _warn_long_delays(scenario, t_end: float) -> None:
+    """A delay d_i(t) of (5) longer than the time run so far at every t <= t_end: the delayed
+    term g_i1(s(t - d)) only ever reads the initial history; say so once (stderr, exit 0)."""
+    import numpy as np
+    import sympy as sp
+
+    ts = np.linspace(0.0, t_end, 257)[1:]
+    long = []
+    for i, f in enumerate(scenario.followers):
+        d = f.delay
+        if d == 0 or all(g == 0 for g in f.g_delayed):
+            continue
+        syms = sorted(d.free_symbols, key=str)
+        try:
+            with np.errstate(all="ignore"):
+                vals = sp.lambdify(syms, d, "numpy")(*([ts] * len(syms)))
+                vals = np.broadcast_to(np.asarray(vals, dtype=float), ts.shape)
+        except Exception:  # noqa: BLE001 - a warning never fails a run (the loader checked d)
+            continue
+        if np.all(vals > ts):
+            long.append(f"followers[{i}].delay")
+    if long:
+        more = f" and {len(long) - 2} more" if len(long) > 2 else ""
+        print(f"fodesign: warning: {', '.join(long[:2])}{more}: longer than the time run at "
+              f"every t <= simulation.t_end ({t_end:g} s): the delayed term only sees the "
+              "initial history", file=sys.stderr)  # fmt: skip
 
 
 def _not_an_input(path: str | None, option: str) -> None:

@@ -22,6 +22,11 @@ __all__ = ["keys", "matrix", "number", "order", "per_follower", "positive", "seq
 
 #: Longest integer accepted as a number (float() of a longer one overflows or loses meaning).
 _MAX_INT = 10**30
+#: Largest magnitude of a matrix or vector entry (A, B, starts, the state box, memberships):
+#: the check squares and multiplies them (P A, norms, the PBH test), so an entry of 1e308 made
+#: every product inf and the verdicts nonsense (issue 25, class 16); the edge weights' bound
+#: (:data:`fodesign.graph.WEIGHT_MAX`).
+MAX_ENTRY = 1e12
 
 
 def keys(
@@ -100,6 +105,11 @@ def matrix(x: object, field: str, shape: tuple[int, ...]) -> np.ndarray:
         raise ScenarioError(field, f"expected shape {shape}, got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ScenarioError(field, "expected finite numbers, got NaN or infinity")
+    big = np.argwhere(np.abs(a) > MAX_ENTRY)
+    if big.size:
+        where = field + "".join(f"[{int(k)}]" for k in big[0])
+        raise ScenarioError(where, f"expected a number of magnitude <= {MAX_ENTRY:g}, got "
+                                   f"{a[tuple(big[0])]:g}")  # fmt: skip
     return frozen_array(a)
 
 

@@ -209,6 +209,7 @@ def _options(sim, *, t_end, step, method, correctors, window_policy, save_every,
     h = positive(sim.step if step is None else step, "step")
     if h > t_end:
         raise ScenarioError("step", f"expected a step <= t_end ({t_end:g}), got {h:g}")
+    h = grid_step(t_end, h)
     if not isinstance(faults, bool):
         raise ScenarioError("faults", f"expected True or False, got {faults!r}")
     return {
@@ -223,6 +224,17 @@ def _options(sim, *, t_end, step, method, correctors, window_policy, save_every,
                           [*HISTORIES, "auto"]),
         "soe_tol": _soe_tol(sim.soe_tol if soe_tol is None else soe_tol),
     }  # fmt: skip
+
+
+def grid_step(t_end: float, step: float) -> float:
+    """The step of the uniform grid that ends at ``t_end``: ``step`` itself when ``t_end / step``
+    is an integer (to 1e-9, :func:`fodesign.fde.inputs.steps`), else ``t_end / N`` with
+    ``N = ceil(t_end / step)`` -- never longer than asked, and the last step ends at ``t_end``
+    (``--step 0.7 --t-end 1`` ran to 1.4 s and reported a blow-up there; issue 25, class 16)."""
+    from fodesign.fde.inputs import steps
+
+    n = steps(t_end, step)
+    return step if abs(t_end / step - n) <= 1e-9 * max(1.0, n) else t_end / n
 
 
 def _soe_tol(value) -> float | None:

@@ -12,6 +12,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import socket
 import threading
 from pathlib import Path
@@ -514,13 +515,52 @@ def test_a_fault_after_t_end_is_a_warning(tmp_path, capsys):
     res = run_inproc(["simulate", str(write(tmp_path, d)), "--no-plots", "--out", str(out)],
                      capsys)  # fmt: skip
     assert_clean(res, 0)
-    warn = [ln for ln in res.err.splitlines() if "warning" in ln]
+    warn = [ln for ln in res.err.splitlines() if "warning" in ln and "faults" in ln]
     assert len(warn) == 1 and "followers[0].faults[0].start" in warn[0] and "never" in warn[0]
     # a shorter --t-end is deliberate: no warning
     res = run_inproc(["simulate", "repaired", "--t-end", "0.02", "--no-plots", "--out",
                       str(out)], capsys)  # fmt: skip
     assert_clean(res, 0)
     assert "warning" not in res.err
+
+
+def test_a_delay_longer_than_the_run_is_a_warning(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    d["simulation"]["t_end"] = 1.0
+    d["followers"][1]["delay"] = "5"  # g_i1 would only ever read the initial history
+    d["followers"][2]["delay"] = "0.5 + 0.7*sin(t)**2"  # > t on (0, 0.5] only: it acts later
+    out = tmp_path / "o"
+    res = run_inproc(["simulate", str(write(tmp_path, d)), "--no-plots", "--no-faults",
+                      "--step", "0.01", "--out", str(out)], capsys)  # fmt: skip
+    assert_clean(res, {0, 3})
+    warn = [ln for ln in res.err.splitlines() if "warning" in ln and "delay" in ln]
+    assert len(warn) == 1 and "followers[1].delay" in warn[0], res.err
+    assert "followers[2]" not in warn[0] and "initial history" in warn[0]
+
+
+def test_the_last_step_ends_at_t_end(tmp_path, capsys):
+    out = tmp_path / "o"
+    res = run_inproc(["simulate", "repaired", "--step", "0.7", "--t-end", "1", "--no-plots",
+                      "--no-faults", "--out", str(out)], capsys)  # fmt: skip
+    assert_clean(res, {0, 3})  # h = 0.5 is far too coarse: it may blow up, never after t_end
+    assert "step 0.7 shortened: 2 equal steps end at t_end" in res.out
+    with np.load(out / "trajectory.npz") as z:
+        t = z["t"]
+    assert t[-1] <= 1.0 and np.allclose(np.diff(t), 0.5)
+    times = [float(x) for x in re.findall(r"at t = ([0-9.e+-]+) s", res.err)]
+    assert all(x <= 1.0 for x in times)
+
+
+def test_a_matrix_entry_near_overflow_is_refused_naming_it(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    d["followers"][0]["A"][0][1] = 1e308  # every product in the check overflowed to inf
+    res = run_inproc(["check", str(write(tmp_path, d))], capsys)
+    assert_clean(res, 2, "followers[0].A[0][1]")
+    assert "1e+308" in res.err and "hold" not in res.out + res.err
 
 
 # ----------------------------------------------------------------------------- 13. tune files

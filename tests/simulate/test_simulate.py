@@ -141,9 +141,8 @@ def test_save_load_roundtrip_and_observer_error(paper, symbolic_run, tmp_path):
 
 
 def test_save_every_thins_and_keeps_the_last_step(paper, symbolic_run):
-    tr = simulate(paper, t_end=0.0505, save_every=7)
-    n_steps = round(0.0505 / 1e-3 + 0.5)  # 51 steps (t_end/h rounded up)
-    assert tr.t[-1] == pytest.approx(n_steps * 1e-3)
+    tr = simulate(paper, t_end=0.051, save_every=7)  # 51 steps: not a multiple of 7
+    assert tr.t[-1] == pytest.approx(0.051)
     np.testing.assert_allclose(np.diff(tr.t[:-1]), 7e-3)
     np.testing.assert_allclose(tr.y[1], symbolic_run.y[7], rtol=1e-12)
 
