@@ -263,6 +263,8 @@ def _topology(raw: object, names: list[str], leaders: list[str]) -> dict:
 #: Largest |centre| and spread of a fuzzy set: far beyond any state box, and small enough that
 #: the FOU check's a +- 3 sigma ranges stay finite.
 FUZZY_MAX = 1e12
+#: Smallest spread: 1 / (2 sigma^2) of the Gaussian (10) stays finite (1e-300 divided by 0).
+SPREAD_MIN = 1e-12
 
 
 def _fuzzy_set(s: object, fj: str) -> tuple[float, float, float, float]:
@@ -279,9 +281,9 @@ def _fuzzy_set(s: object, fj: str) -> tuple[float, float, float, float]:
     big = FUZZY_MAX
     return (
         number(lc, f"{fj}.lower_center", lo=-big, hi=big),
-        number(sd["lower_spread"], f"{fj}.lower_spread", lo=0.0, lo_open=True, hi=big),
+        number(sd["lower_spread"], f"{fj}.lower_spread", lo=SPREAD_MIN, hi=big),
         number(uc, f"{fj}.upper_center", lo=-big, hi=big),
-        number(sd["upper_spread"], f"{fj}.upper_spread", lo=0.0, lo_open=True, hi=big),
+        number(sd["upper_spread"], f"{fj}.upper_spread", lo=SPREAD_MIN, hi=big),
     )
 
 

@@ -43,13 +43,20 @@ __all__ = ["active_modes", "dwell_steps", "mode_scenarios", "mode_sequence",
            "observer_error_norm", "routed_loop", "schedule"]  # fmt: skip
 
 
+#: Most steps per dwell interval: beyond any run's steps, and int64-safe for numpy's index
+#: arithmetic (``dwell: 1e16`` at h = 1e-3 was 1e19 steps: OverflowError).
+MAX_DWELL_STEPS = 2**62
+
+
 def dwell_steps(dwell: float, step: float) -> int:
-    """Steps per dwell interval: ``max(1, round(dwell / step))`` (switches on grid points)."""
+    """Steps per dwell interval: ``max(1, round(dwell / step))`` (switches on grid points),
+    at most :data:`MAX_DWELL_STEPS` (a dwell longer than any run: the first mode throughout)."""
     if not (math.isfinite(dwell) and dwell > 0 and math.isfinite(step) and step > 0):
         raise ScenarioError(
             "topology.switching.dwell", f"expected dwell > 0 and step > 0, got {dwell!r}, {step!r}"
         )
-    return max(1, int(round(dwell / step)))
+    q = dwell / step
+    return MAX_DWELL_STEPS if q >= MAX_DWELL_STEPS else max(1, int(round(q)))
 
 
 def mode_sequence(spec: SwitchingSpec, n_modes: int, n_intervals: int) -> np.ndarray:

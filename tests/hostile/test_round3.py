@@ -524,6 +524,33 @@ def test_a_fault_after_t_end_is_a_warning(tmp_path, capsys):
     assert "warning" not in res.err
 
 
+def test_a_vanishing_fuzzy_spread_is_refused_naming_it(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    d["fuzzy"]["sets"][0][0]["lower_spread"] = 1e-300  # 0.5 / sigma^2: ZeroDivisionError
+    out = tmp_path / "o"
+    res = run_inproc(["simulate", str(write(tmp_path, d)), "--t-end", "0.02", "--no-plots",
+                      "--out", str(out)], capsys)  # fmt: skip
+    assert_clean(res, 2, "fuzzy.sets[0][0].lower_spread")
+    assert listing(out) == []
+
+
+def test_a_dwell_longer_than_any_run_keeps_the_first_mode(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base("switching")
+    d["topology"]["switching"]["dwell"] = 1e16  # 1e19 steps per dwell: OverflowError
+    out = tmp_path / "o"
+    res = run_inproc(["simulate", str(write(tmp_path, d)), "--t-end", "0.02", "--no-plots",
+                      "--no-faults", "--out", str(out)], capsys)  # fmt: skip
+    assert_clean(res, 0)
+    from fodesign.simulation import load_trajectory
+
+    sw = load_trajectory(out / "trajectory.npz").options["switching"]
+    assert sw["dwell_steps"] > 20 and sw["dwell"] > 0.02  # one interval covers the run
+
+
 def test_a_delay_longer_than_the_run_is_a_warning(tmp_path, capsys):
     from tests.hostile.test_hostile import base
 
