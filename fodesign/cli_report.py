@@ -28,7 +28,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()  # the whole command's wall time (issue 21)
     # validate every option before anything runs or is written
-    positive_options(("--t-end", args.t_end), ("--scaling-horizon", args.scaling_horizon))
+    positive_options(("--t-end", args.t_end), ("--scaling-horizon", args.scaling_horizon),
+                     ("--worker-timeout", args.worker_timeout))  # fmt: skip
     out = check_output_dir(args.out, "--out", files=REPORT_FILES, dirs=("figures", "tuned"))
     resolve_scenarios(args.scenario)  # unknown name / invalid file: exit 2 before any work
     sweep_plan(args.scenario, quick=args.quick, scaling_horizon=args.scaling_horizon)
@@ -90,10 +91,11 @@ def _tune_files(args: argparse.Namespace) -> tuple[dict | None, bool]:
         check_workers(args.workers, args.scheduler)
     if args.retune and args.tuned:
         raise ScenarioError("--retune", "expected either --retune or --tuned DIR, got both")
+    opts = QUICK if args.quick else FULL
+    names = fair_scenarios(args.scenario)
+    _check_fair_scenarios(args.scenario, names, opts)  # a broken entry: exit 2 before any run
     if args.retune:
         return None, False
-    names = fair_scenarios(args.scenario)
-    opts = QUICK if args.quick else FULL
     if args.tuned:
         files = tuned_from(args.tuned, names)
         _validate_tune_files(files, opts, "--tuned")
@@ -103,6 +105,28 @@ def _tune_files(args: argparse.Namespace) -> tuple[dict | None, bool]:
     _validate_tune_files(files, opts, None)
     check_tune_files(files, opts)
     return files, True
+
+
+def _check_fair_scenarios(scenario: str, names: list[str], opts) -> None:
+    """Each scenario of the fair comparison loaded and its draws campaign built now (issue 25,
+    classes 11 and 17): a broken ``report.fair`` or companion entry is an error naming the
+    entry as the user wrote it, before the first tuning runs (it failed minutes later, named
+    ``base``)."""
+    from fodesign.errors import FodesignError, ScenarioError, echo
+    from fodesign.scenario import load_scenario
+    from fodesign.tune import draws_campaign
+
+    declared = load_scenario(scenario).report.fair is not None
+    for k, name in enumerate(names):
+        if declared:
+            field = f"report.fair[{k}]"
+        else:  # the scenario itself, then its companions
+            field = "scenario" if k == 0 else f"report.companions[{k - 1}]"
+        try:
+            draws_campaign(name, t_end=opts.horizon, step=opts.step)
+        except FodesignError as exc:
+            inner = "" if exc.field in ("base", "scenario") else f"{exc.field}: "
+            raise ScenarioError(field, f"{echo(name)}: {inner}{exc.message}") from None
 
 
 def _validate_tune_files(files: dict, opts, field: str | None) -> None:
@@ -142,10 +166,17 @@ def _fair_comparison(args: argparse.Namespace, files: tuple[dict | None, bool],
         if not args.quiet:
             print(f"fodesign report: {line}", file=sys.stderr, flush=True)
 
+    from fodesign.sweep.runner import _close, scheduler_client
+
     stability = shipped_stability() if shipped else None
-    return fair_comparison(names, options=QUICK if args.quick else FULL, tuned_files=tuned,
-                           shipped=shipped, stability=stability, command=command,
-                           workers=args.workers, scheduler=args.scheduler, say=say)  # fmt: skip
+    client = scheduler_client(args.scheduler, args.worker_timeout)  # None: a LocalCluster
+    try:
+        return fair_comparison(names, options=QUICK if args.quick else FULL, tuned_files=tuned,
+                               shipped=shipped, stability=stability, command=command,
+                               workers=args.workers, client=client, say=say)  # fmt: skip
+    finally:
+        if client is not None:
+            _close(client)
 
 
 def add_report(sub) -> None:
@@ -188,6 +219,9 @@ def add_report(sub) -> None:
         metavar="ADDRESS",
         help="Dask scheduler for the fair comparison (default: a LocalCluster)",
     )
+    rp.add_argument("--worker-timeout", type=float, default=60.0, metavar="SECONDS",
+                    help="with --scheduler: wait this long for its first worker, then exit 2 "
+                         "(default 60)")  # fmt: skip
     rp.add_argument(
         "--workers",
         type=int,

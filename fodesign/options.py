@@ -20,6 +20,13 @@ def _as_float(value: Real, field: str) -> float:
         raise ScenarioError(field, f"expected a finite number, got {echo(value)}") from None
 
 
+def shown(x: float) -> str:
+    """``x`` for a message: ``%g`` when that is exact, else every digit it needs (``order:
+    1.0000001`` was echoed as ``got 1`` beside ``expected < 1``)."""
+    short = f"{x:g}"
+    return short if float(short) == x else repr(x)
+
+
 def number(
     value: object,
     field: str,
@@ -37,10 +44,10 @@ def number(
         raise ScenarioError(field, f"expected a finite number, got {x!r}")
     if lo is not None and (x < lo or (lo_open and x == lo)):
         op = ">" if lo_open else ">="
-        raise ScenarioError(field, f"expected a number {op} {lo:g}, got {x:g}")
+        raise ScenarioError(field, f"expected a number {op} {lo:g}, got {shown(x)}")
     if hi is not None and (x > hi or (hi_open and x == hi)):
         op = "<" if hi_open else "<="
-        raise ScenarioError(field, f"expected a number {op} {hi:g}, got {x:g}")
+        raise ScenarioError(field, f"expected a number {op} {hi:g}, got {shown(x)}")
     return x
 
 
@@ -50,7 +57,7 @@ def positive(value: object, field: str) -> float:
         raise ScenarioError(field, f"expected a positive number, got {echo(value)}")
     x = _as_float(value, field)
     if not (math.isfinite(x) and x > 0):
-        raise ScenarioError(field, f"expected a positive number, got {x:g}")
+        raise ScenarioError(field, f"expected a positive number, got {shown(x)}")
     return x
 
 

@@ -5,7 +5,8 @@ stopping rule and limits:
 
 - **Draws.** :func:`draws_campaign` builds one campaign on a scenario: random follower starts
   (uniform on the box of the scenario's starts, widened by 1), leader starts (normal, standard
-  deviation :data:`LEADER_SPREAD`), and per follower a fault onset in [0.3 T, 0.5 T], a clearance
+  deviation :data:`LEADER_SPREAD`), and per follower (each where the scenario's first fault
+  writes that key: a campaign varies no default) a fault onset in [0.3 T, 0.5 T], a clearance
   in [0.65 T, 0.85 T], an effectiveness beta^F in [0.3, 1] and a bias 0.2 or cos(2.5 t) of (4).
   Its draws 0, 1, ... are the *tuning seeds*; :data:`EVALUATION_OFFSET` and up are reserved for
   the held-out evaluation (:mod:`fodesign.compare.fair`), so the tuner cannot see them
@@ -259,12 +260,17 @@ def draws_campaign(scenario: str, *, controller: str = "symbolic", t_end: float 
             vary[f"leaders.{k}.initial"] = {"normal": [list(map(float, ld["initial"])),
                                                        LEADER_SPREAD]}  # fmt: skip
     if all(f.get("faults") for f in base["followers"]):
-        vary.update({
-            "followers.*.faults.0.start": {"uniform": [0.3 * t_end, 0.5 * t_end]},
-            "followers.*.faults.0.end": {"uniform": [0.65 * t_end, 0.85 * t_end]},
-            "followers.*.faults.0.effectiveness": {"uniform": [0.3, 1.0]},
-            "followers.*.faults.0.bias": {"choice": [0.2, "cos(2.5*t)"]},
-        })  # fmt: skip
+        draws = {
+            "start": {"uniform": [0.3 * t_end, 0.5 * t_end]},
+            "end": {"uniform": [0.65 * t_end, 0.85 * t_end]},
+            "effectiveness": {"uniform": [0.3, 1.0]},
+            "bias": {"choice": [0.2, "cos(2.5*t)"]},
+        }
+        # only what every first fault writes: a campaign varies no key its base leaves to the
+        # default (a fault without ``end`` never clears, and keeps doing so in the draws)
+        firsts = [f["faults"][0] for f in base["followers"]]
+        vary.update({f"followers.*.faults.0.{k}": v for k, v in draws.items()
+                     if all(isinstance(w, dict) and k in w for w in firsts)})  # fmt: skip
     camp = campaign_from_data({
         "name": "fair-draws", "base": scenario, "t_end": t_end, "step": step,
         "method": "pece", "controller": controller, "faults": True, "seed": DRAWS_SEED,

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fodesign.check import CheckResult
+from fodesign.errors import ScenarioError, echo
 from fodesign.options import positive_options
 from fodesign.report.claims import Claim
 from fodesign.report.document import Figure
@@ -83,8 +84,13 @@ def resolve_scenarios(name: str) -> tuple[Scenario, tuple[Scenario, ...]]:
     subject = load_scenario(name)
     rel = relations(subject)
     companions: dict[str, Scenario] = {}
-    for ref in rel.companions:  # one level: a companion's own companions are not followed
-        sc = load_scenario(ref)
+    for k, ref in enumerate(rel.companions):  # one level: their own companions are not followed
+        try:
+            sc = load_scenario(ref)
+        except ScenarioError as exc:  # named as the user wrote it, not "scenario"
+            inner = "" if exc.field == "scenario" else f"{exc.field}: "
+            raise ScenarioError(f"report.companions[{k}]", f"{echo(ref)}: {inner}{exc.message}"
+                                ) from None  # fmt: skip
         if sc.name != subject.name:  # results are keyed by scenario name
             companions.setdefault(sc.name, sc)
     return subject, tuple(companions.values())

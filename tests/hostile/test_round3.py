@@ -671,3 +671,110 @@ def test_a_compiler_command_that_is_not_shell_syntax_names_cc(tmp_path, capsys, 
                       "--out", str(out)], capsys)  # fmt: skip
     assert_clean(res, 2, "CC")
     assert "gcc '" in res.err and listing(out) == []
+
+
+# ----------------------------------------------------------------------------- 11, 17. names
+def test_tune_on_a_scenario_whose_faults_never_clear(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    for f in d["followers"]:
+        for w in f.get("faults", []):
+            w.pop("end", None)  # valid: the fault never clears
+    out = tmp_path / "t.json"
+    res = run_inproc(["tune", str(write(tmp_path, d)), "--controller", "type1", "--budget", "3",
+                      "--tuning-seeds", "1", "--horizon", "0.02", "--step", "0.002",
+                      "--workers", "1", "--out", str(out), "-q"], capsys)  # fmt: skip
+    assert_clean(res, 0)
+    assert "unknown path" not in res.err and json.loads(out.read_text())["gains"]
+
+
+@pytest.mark.parametrize(
+    ("report", "field", "says"),
+    [
+        ({"fair": ["repaired", "nosuch"]}, "report.fair[1]", "'nosuch'"),
+        ({"fair": ["repaired", "{broken}"]}, "report.fair[1]", "followers[0].A"),
+        ({"companions": ["nosuch"]}, "report.companions[0]", "'nosuch'"),
+    ],
+    ids=["fair-unknown", "fair-broken-file", "companion-unknown"],
+)
+def test_a_broken_fair_or_companion_entry_fails_before_any_run(tmp_path, capsys, report, field,
+                                                               says):  # fmt: skip
+    from tests.hostile.test_hostile import base
+
+    bad = base()
+    bad["followers"][0]["A"] = [[1, 2], [3, 4]]
+    broken = write(tmp_path, bad, "broken.yaml")
+    d = base()
+    d["report"] = {k: [str(broken) if v == "{broken}" else v for v in vs]
+                   for k, vs in report.items()}  # fmt: skip
+    out = tmp_path / "out"
+    res = run_inproc(["report", str(write(tmp_path, d)), "--quick", "--retune", "--out",
+                      str(out), "-q"], capsys)  # fmt: skip
+    assert_clean(res, 2, field)
+    assert says in res.err and "base:" not in res.err
+    assert res.seconds < 30 and not out.exists()
+
+
+def test_a_number_just_outside_its_range_is_echoed_with_its_digits(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    d["order"] = 1.0000001
+    res = run_inproc(["check", str(write(tmp_path, d))], capsys)
+    assert_clean(res, 2, "order")
+    assert "got 1.0000001" in res.err
+
+
+# ----------------------------------------------------------------------------- 18. feedback
+def test_an_ill_conditioned_controllable_pair_gets_a_confirmed_k():
+    from lmi import fo_state_feedback
+
+    a, b = np.diag([1.0, 1.1, 1.2, 1.3]), np.ones((4, 1))  # cond(ctrb) = 2.2e4
+    res = fo_state_feedback(a, b, 0.85)
+    assert res.ok and res.feasible and res.method == "place_poles"
+    lam = np.linalg.eigvals(a + b @ res.K)  # confirmed here, independently of the result
+    assert np.all(np.abs(np.angle(lam)) > 0.85 * np.pi / 2)
+    assert res.gain_norm == pytest.approx(np.linalg.norm(res.K, 2)) and res.lmi_max_eig < 0
+
+
+def test_a_pair_beyond_confirmation_says_ill_conditioned_with_the_gain():
+    from lmi import fo_state_feedback
+
+    a, b = np.diag([1.0, 1.05, 1.1, 1.15, 1.2]), np.ones((5, 1))  # cond(ctrb) = 3.6e6
+    res = fo_state_feedback(a, b, 0.85)
+    assert not res.ok and res.feasible is None and res.witness is None
+    assert any("ill-conditioned: K exists" in r and "|K| ~" in r for r in res.reasons)
+
+
+def test_a_large_a_with_b_identity_is_never_uncontrollable():
+    from lmi import fo_state_feedback
+
+    a = np.array([[0.0, 1e12, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, -5.0]])
+    res = fo_state_feedback(a, np.eye(3), 0.85)  # PBH on [A, B] scaled as one said 'no K'
+    assert res.witness is None and res.feasible is not False
+    if res.ok:
+        lam = np.linalg.eigvals(a + res.K)
+        assert np.all(np.abs(np.angle(lam)) > 0.85 * np.pi / 2)
+
+
+# ----------------------------------------------------------------------------- 10. schedulers
+@pytest.mark.parametrize(
+    "cmd",
+    [
+        ["tune", "repaired", "--controller", "pid", "--budget", "3", "--horizon", "0.02",
+         "--step", "0.002", "--out", "{out}/t.json", "-q"],
+        ["report", "repaired", "--quick", "--out", "{out}", "-q"],
+    ],
+    ids=["tune", "report"],
+)  # fmt: skip
+def test_every_scheduler_command_waits_at_most_its_worker_timeout(tmp_path, capsys, cmd):
+    distributed = pytest.importorskip("distributed")
+    out = tmp_path / "out"
+    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp",
+                                  dashboard_address=":0", silence_logs=40) as cluster:  # fmt: skip
+        res = run_inproc([a.format(out=out) for a in cmd] + ["--scheduler",
+                         cluster.scheduler_address, "--worker-timeout", "1"], capsys)  # fmt: skip
+    assert_clean(res, 2, "--scheduler")
+    assert "--worker-timeout" in res.err and res.seconds < 30
+    assert listing(out) == []
