@@ -74,6 +74,9 @@ def add_tune(sub) -> None:
     t.add_argument("--step", type=float, default=None, metavar="H",
                    help="solver step [s] (default 0.001)")  # fmt: skip
     t.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    t.add_argument("--worker-timeout", type=float, default=60.0, metavar="SECONDS",
+                   help="with --scheduler: wait this long for its first worker, then exit 2 "
+                        "(default 60)")  # fmt: skip
     t.add_argument("--workers", type=int, metavar="N",
                    help="LocalCluster worker processes (default: cores)")  # fmt: skip
     t.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
@@ -129,11 +132,18 @@ def cmd_tune(args: argparse.Namespace) -> int:
             print(f"tune {ctrl}: {done}/{budget} simulations (max), best objective {best:.6g}",
                   file=sys.stderr, flush=True)  # fmt: skip
 
-    res = tune(args.scenario, controller=ctrl, min_budget=rule.min_budget,
-               max_budget=rule.max_budget, rtol=rule.rtol, window=rule.window,
-               tuning_seeds=args.tuning_seeds, t_end=horizon, step=step,
-               optimiser_seed=args.optimiser_seed, command=_command(args),
-               workers=args.workers, scheduler=args.scheduler, progress=progress)  # fmt: skip
+    from fodesign.sweep.runner import _close, scheduler_client
+
+    client = scheduler_client(args.scheduler, args.worker_timeout)  # None: a LocalCluster
+    try:
+        res = tune(args.scenario, controller=ctrl, min_budget=rule.min_budget,
+                   max_budget=rule.max_budget, rtol=rule.rtol, window=rule.window,
+                   tuning_seeds=args.tuning_seeds, t_end=horizon, step=step,
+                   optimiser_seed=args.optimiser_seed, command=_command(args),
+                   workers=args.workers, client=client, progress=progress)  # fmt: skip
+    finally:
+        if client is not None:
+            _close(client)
     write_json(out, json_ready(res))
     state = "converged" if res["converged"] else f"not converged ({res['stop_reason']})"
     print(

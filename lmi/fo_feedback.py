@@ -10,6 +10,18 @@ unstable sector (PBH test); that mode is then returned as the witness.
 
 The LMI, its real form and why it certifies stability are in :mod:`lmi.fo_lmi`; K is confirmed
 independently, by Matignon's test on A + BK + dI and the closed-loop LMI recomputed in numpy.
+
+Ill-conditioned pairs. A controllable pair whose controllability matrix is badly conditioned
+(cond ~ 1e4: A = diag(1, 1.1, 1.2, 1.3), B = 1) needs a large K (‖K‖ ~ 1e4), and the synthesis
+SDP is then beyond what Clarabel and SCS resolve. When PBH excludes no K but the SDP gives
+none, :func:`scipy.signal.place_poles` places the poles of A + dI + BK at the eigenvalues of
+A + dI mirrored into the left half-plane (−|Re μ| − 0.01 max(1, |μ|) + j Im μ: |arg| > π/2,
+inside every sector, and the smallest move: ‖K‖ = 2.1e4 on that example); that K is confirmed
+the same way -- Matignon's test, and the LMI of (A + BK + dI) with the certificate X_I = 0 and
+X_R a Lyapunov solution of (A + BK + dI) X_R + X_R (·)ᵀ = −I, of the balanced matrix mapped
+back or plain (at X_I = 0 the sector LMI is a times Lyapunov's) -- and reported with
+``method = "place_poles"``. If that fails too, the
+result says "ill-conditioned" with the norm of the placed K.
 """
 
 from __future__ import annotations
@@ -68,6 +80,9 @@ class FoStateFeedback:
     solver, status : str or None
     reasons : tuple of str
     seconds : float
+    method : str
+        ``"lmi"`` (the synthesis SDP) or ``"place_poles"`` (the fallback for an ill-conditioned
+        pair, module docstring); ``"none"`` without K.
     """
 
     ok: bool
@@ -84,17 +99,21 @@ class FoStateFeedback:
     status: str | None
     reasons: tuple[str, ...]
     seconds: float
+    method: str = "lmi"
 
 
 def _pbh_witness(ad: np.ndarray, b_mat: np.ndarray, alpha: float) -> UncontrollableMode | None:
     n = ad.shape[0]
-    scale = max(1.0, float(np.linalg.norm(np.hstack([ad, b_mat]))))
+    # A and B scaled apart: one scale for [A, B] called B = I uncontrollable when |A| ~ 1e12
+    sa = max(1.0, float(np.linalg.norm(ad, 2)))
+    sb = max(float(np.linalg.norm(b_mat, 2)), np.finfo(float).tiny)
     thr = alpha * math.pi / 2
     for lam in np.linalg.eigvals(ad):
         if lam != 0 and abs(math.atan2(lam.imag, lam.real)) > thr:
             continue  # in the stable region: harmless even if uncontrollable
-        u, s, _ = np.linalg.svd(np.hstack([ad - lam * np.eye(n), b_mat.astype(complex)]))
-        if s[-1] <= 1e-9 * scale:
+        u, s, _ = np.linalg.svd(np.hstack([(ad - lam * np.eye(n)) / sa,
+                                           b_mat.astype(complex) / sb]))  # fmt: skip
+        if s[-1] <= 1e-9:
             return UncontrollableMode(complex(lam), u[:, -1].conj(), float(s[-1]))
     return None
 
@@ -149,6 +168,11 @@ def fo_state_feedback(
         )
     else:
         k_gain, res, name, status = _synthesise(am, ad, bm, al, decay, solver, notes)
+    method = "lmi" if k_gain is not None else "none"
+    if k_gain is None and witness is None:  # controllable, but the SDP resolved no K
+        k_gain, placed = _placed(am, bm, al, decay, notes)
+        if k_gain is not None:
+            res, method, name, status = placed, "place_poles", "place_poles", "confirmed"
     ok = k_gain is not None
     feasible = True if ok else (False if witness is not None else None)
     if k_gain is not None:
@@ -169,7 +193,58 @@ def fo_state_feedback(
         status=status,
         reasons=tuple(notes),
         seconds=time.perf_counter() - start,
+        method=method,
     )
+
+
+def _placed(am, bm, alpha, decay, notes: list[str]) -> tuple:
+    """``(K, checks)`` by pole placement (module docstring), confirmed by Matignon and the
+    Lyapunov form of the sector LMI; ``(None, None)`` with a note saying why not."""
+    from scipy.linalg import matrix_balance, solve_continuous_lyapunov
+    from scipy.signal import place_poles
+
+    n = am.shape[0]
+    ad = am + decay * np.eye(n)
+    size = max(1.0, float(np.linalg.norm(ad, 2)))
+    # the open-loop poles mirrored into the left half-plane (|arg| > pi/2 > alpha pi/2): the
+    # smallest move, so the smallest K; nudged apart where one input cannot place a repeat
+    mu = np.linalg.eigvals(ad)
+    poles = -np.abs(mu.real) - 0.01 * np.maximum(1.0, np.abs(mu)) + 1j * mu.imag
+    if len(np.unique(np.round(poles, 9))) < n:
+        poles = poles - 1e-3 * size * np.arange(n)
+    poles = np.real_if_close(poles)
+    try:
+        with np.errstate(all="ignore"):
+            k_gain = -np.asarray(place_poles(ad, bm, poles).gain_matrix, dtype=float)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        notes.append(f"place_poles failed: {exc}")
+        return None, None
+    if not np.all(np.isfinite(k_gain)):
+        notes.append("place_poles returned a non-finite K")
+        return None, None
+    gnorm = float(np.linalg.norm(k_gain, 2))
+    acl = am + bm @ k_gain
+    shifted = acl + decay * np.eye(n)
+    rep = matignon(shifted, alpha=alpha)
+    top = math.nan
+    try:  # Lyapunov certificates (X_I = 0): of the balanced matrix mapped back, and plain
+        bal, tr = matrix_balance(shifted)
+        for xr in (tr @ solve_continuous_lyapunov(bal, -np.eye(n)) @ tr.T,
+                   solve_continuous_lyapunov(shifted, -np.eye(n))):  # fmt: skip
+            top = _shifted_certificate(shifted, alpha, xr, np.zeros((n, n)))[3]
+            if top < 0:
+                break
+    except (ValueError, np.linalg.LinAlgError):
+        pass
+    if not (rep.stable and top < 0):
+        notes.append(f"ill-conditioned: K exists (PBH) with |K| ~ {gnorm:.3g} by pole placement, "
+                     f"but it is not confirmed (Matignon {'passes' if rep.stable else 'fails'}, "
+                     f"LMI lambda_max {top:.3g})")  # fmt: skip
+        return None, None
+    notes.append(f"ill-conditioned pair: the synthesis SDP gave no K; pole placement gives "
+                 f"|K| = {gnorm:.3g}, confirmed by Matignon and the LMI")  # fmt: skip
+    eigs = tuple(complex(z) for z in np.linalg.eigvals(acl))
+    return k_gain, (eigs, rep.min_margin, top, gnorm)
 
 
 def _input_matrix(b: object, n: int) -> np.ndarray:

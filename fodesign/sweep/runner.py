@@ -203,6 +203,14 @@ def _connect(scheduler: str, worker_timeout: float):
     return client
 
 
+def scheduler_client(scheduler: str | None, worker_timeout: float = WORKER_TIMEOUT):
+    """A Client on ``--scheduler`` with a worker, or None without one (then the work makes
+    its own LocalCluster): for the commands that hand a client on (tune, report), so every
+    ``--scheduler`` has the connect timeout and ``--worker-timeout`` (exit 2 naming them)."""
+    positive(worker_timeout, "--worker-timeout")
+    return None if scheduler is None else _connect(scheduler, worker_timeout)
+
+
 def _client(scheduler: str | None, workers: int | None, *,
             worker_timeout: float = WORKER_TIMEOUT):  # fmt: skip
     """``(client, owned)``: a Client on ``scheduler``, or on a new LocalCluster we own."""
