@@ -19,8 +19,10 @@ __all__ = ["MAX_YAML_NODES", "parse_yaml"]
 
 
 #: Most YAML nodes a scenario may expand to (aliases counted as copies): the paper's file has
-#: about 700; a billion-laughs file of 1 KB would expand to 10^9.
-MAX_YAML_NODES = 100_000
+#: about 700, a ``scenario scale`` network 68 per follower (677 000 at its 10 000 followers,
+#: :data:`fodesign.scenario.synthetic.MAX_FOLLOWERS`: 100 000 refused the files it wrote from
+#: 1500 on); a billion-laughs file of 1 KB would expand to 10^9, and is counted unexpanded.
+MAX_YAML_NODES = 1_000_000
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):

@@ -778,3 +778,36 @@ def test_every_scheduler_command_waits_at_most_its_worker_timeout(tmp_path, caps
     assert_clean(res, 2, "--scheduler")
     assert "--worker-timeout" in res.err and res.seconds < 30
     assert listing(out) == []
+
+
+def _yaml_nodes(text: str) -> int:
+    count, stack = 0, [yaml.compose(text)]
+    while stack:
+        node = stack.pop()
+        count += 1
+        if isinstance(node, yaml.MappingNode):
+            stack.extend(x for pair in node.value for x in pair)
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
+    return count
+
+
+def test_every_file_scenario_scale_writes_is_one_its_loaders_read(capsys):
+    """1500 followers (101 499 nodes) were refused by the 100 000-node bound: the largest scale
+    (MAX_FOLLOWERS), extrapolated from two small ones, fits the node and size bounds."""
+    from fodesign.atomic import MAX_INPUT_BYTES
+    from fodesign.scenario.safe_yaml import MAX_YAML_NODES
+    from fodesign.scenario.synthetic import MAX_FOLLOWERS
+
+    texts = {}
+    for q in (10, 30):
+        res = run_inproc(["scenario", "scale", "repaired", "--followers", str(q)], capsys)
+        assert_clean(res, 0)
+        texts[q] = res.out
+    nodes = {q: _yaml_nodes(t) for q, t in texts.items()}
+    size = {q: len(t.encode()) for q, t in texts.items()}
+
+    def at_most(v: dict) -> float:  # linear in the followers (each adds its block and edges)
+        return v[30] + (v[30] - v[10]) / 20 * (MAX_FOLLOWERS - 30)
+
+    assert at_most(nodes) <= MAX_YAML_NODES and at_most(size) <= MAX_INPUT_BYTES

@@ -11,6 +11,7 @@ from fodesign.errors import ScenarioError
 from fodesign.scenario import list_scenarios, load_scenario, scenario_text
 from fodesign.scenario.expr import state_symbols, t
 from fodesign.scenario.load import parse_yaml, scenario_from_data
+from fodesign.scenario.safe_yaml import MAX_YAML_NODES
 
 
 def paper_data():
@@ -191,7 +192,7 @@ def test_alias_bomb_fails_fast_and_small(key):
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert str(info.value) == (
-        "scenario: expected at most 100000 YAML nodes after alias expansion, got more"
+        f"scenario: expected at most {MAX_YAML_NODES} YAML nodes after alias expansion, got more"
     )
     assert seconds < 1.0 and peak < 100e6, (seconds, peak)
 
@@ -339,8 +340,8 @@ def test_cli_check_refuses_an_alias_bomb_in_one_line(tmp_path, capsys):
     assert main(["check", str(p)]) == 2
     err = capsys.readouterr().err.strip()
     assert err == (
-        "fodesign: error: scenario: expected at most 100000 YAML nodes after alias expansion, "
-        "got more"
+        f"fodesign: error: scenario: expected at most {MAX_YAML_NODES} YAML nodes after alias "
+        "expansion, got more"
     )
 
 
