@@ -20,6 +20,32 @@ from matplotlib.figure import Figure
 
 #: Plots keep at most this many samples per line (evenly strided), so SVGs stay small.
 MAX_POINTS = 4000
+#: Most agents drawn one line each; a larger network is drawn as its spread (min-max envelope,
+#: 10-90 % band, median) and :data:`NAMED` named agents: 1000-entry legends took 143 of the
+#: 156 s of a 1000-follower simulate (issue 25, class 10).
+MAX_LINES = 12
+#: Agents still drawn by name in an aggregated plot: the first, the one farthest from the
+#: median at any time, the last.
+NAMED = 3
+
+
+def _agents(ax, t: np.ndarray, values: np.ndarray, names, *, lw: float = 1.0) -> None:
+    """One line per agent (``values`` (T, Q)), or for more than :data:`MAX_LINES` agents the
+    quantile bands over them and a few named agents."""
+    q = values.shape[1]
+    if q <= MAX_LINES:
+        for i, nm in enumerate(names):
+            ax.plot(t, values[:, i], lw=lw, label=nm)
+        return
+    with np.errstate(all="ignore"):  # a blown-up agent: nan rows are ignored by the quantiles
+        lo, p10, med, p90, hi = np.nanquantile(values, [0.0, 0.1, 0.5, 0.9, 1.0], axis=1)
+        far = np.nanmax(np.abs(values - med[:, None]), axis=0)
+    ax.fill_between(t, lo, hi, color="tab:orange", alpha=0.15, lw=0, label=f"min-max of {q}")
+    ax.fill_between(t, p10, p90, color="tab:orange", alpha=0.35, lw=0, label="10-90 %")
+    ax.plot(t, med, color="tab:orange", lw=lw, label="median")
+    worst = int(np.nanargmax(far)) if np.isfinite(far).any() else 0
+    for i in sorted({0, worst, q - 1}):
+        ax.plot(t, values[:, i], lw=0.8 * lw, ls="-.", label=names[i])
 
 
 def _subplots(
@@ -82,8 +108,7 @@ def _draw_follower_states(ax, traj, component: int) -> None:
                     label="leaders' hull (projection)")  # fmt: skip
     for k, nm in enumerate(lay.leader_names):
         ax.plot(t, L[:, k], color="k", ls="--", lw=1.0, label=nm)
-    for i, nm in enumerate(lay.follower_names):
-        ax.plot(t, F[:, i], lw=1.0, label=nm)
+    _agents(ax, t, F, lay.follower_names)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"$s_{{i{component + 1}}}$")
     _decorate(ax, traj)
@@ -111,11 +136,10 @@ def plot_controls(traj):
     fig, axes = _subplots(lay.n_state, 1, figsize=(8, 2.2 * lay.n_state), sharex=True,
                              layout="constrained", squeeze=False)  # fmt: skip
     for k, ax in enumerate(axes[:, 0]):
-        for i, nm in enumerate(lay.follower_names):
-            ax.plot(traj.t[sl], traj.controls[sl, i, k], lw=0.9, label=nm)
+        _agents(ax, traj.t[sl], traj.controls[sl, :, k], lay.follower_names, lw=0.9)
         ax.set_ylabel(f"$u_{{i{k + 1}}}$")
         _decorate(ax, traj)
-    axes[0, 0].legend(fontsize=7, ncol=lay.n_followers, loc="best")
+    axes[0, 0].legend(fontsize=7, ncol=min(lay.n_followers, 6), loc="best")
     axes[0, 0].set_title(_title(traj, "control inputs"), fontsize=9)
     axes[-1, 0].set_xlabel("t [s]")
     return fig
@@ -136,8 +160,7 @@ def plot_adaptive_gains(traj):
     ]  # fmt: skip
     fig, axes = _subplots(3, 2, figsize=(9, 7), sharex=True, layout="constrained")
     for ax, (label, val) in zip(axes.ravel(), panels, strict=True):
-        for i, nm in enumerate(lay.follower_names):
-            ax.plot(traj.t[sl], val[sl, i], lw=0.9, label=nm)
+        _agents(ax, traj.t[sl], np.asarray(val[sl]), lay.follower_names, lw=0.9)
         ax.set_ylabel(label)
         _decorate(ax, traj)
     axes[0, 0].legend(fontsize=7, ncol=2)

@@ -811,3 +811,49 @@ def test_every_file_scenario_scale_writes_is_one_its_loaders_read(capsys):
         return v[30] + (v[30] - v[10]) / 20 * (MAX_FOLLOWERS - 30)
 
     assert at_most(nodes) <= MAX_YAML_NODES and at_most(size) <= MAX_INPUT_BYTES
+
+
+@pytest.fixture(scope="module")
+def wide_run():
+    """A 20-follower network (more than MAX_LINES agents), 10 steps."""
+    from fodesign.scenario.synthetic import scaled_scenario
+    from fodesign.simulation import simulate
+
+    return simulate(scaled_scenario(20, seed=0, base="repaired"), t_end=0.01, faults=False)
+
+
+def _legend_labels(fig) -> list[str]:
+    out = []
+    for ax in fig.axes:
+        if ax.get_legend() is not None:
+            out += [t.get_text() for t in ax.get_legend().get_texts()]
+    return out
+
+
+def test_plots_of_a_large_network_aggregate(wide_run):
+    from fodesign.report.figures import (
+        MAX_LINES,
+        plot_adaptive_gains,
+        plot_controls,
+        plot_follower_states,
+    )
+
+    names = wide_run.layout.follower_names
+    assert len(names) > MAX_LINES
+    for fig in (plot_follower_states(wide_run, 0), plot_controls(wide_run),
+                plot_adaptive_gains(wide_run)):  # fmt: skip
+        labels = _legend_labels(fig)
+        assert "median" in labels and len(labels) <= 10, labels
+        assert names[0] in labels and names[-1] in labels
+        lines = sum(len(ax.get_lines()) for ax in fig.axes)
+        assert lines <= 8 * len(fig.axes), "no line per follower"
+
+
+def test_plots_of_a_small_network_name_every_follower():
+    from fodesign.report.figures import plot_follower_states
+    from fodesign.scenario import load_scenario
+    from fodesign.simulation import simulate
+
+    run = simulate(load_scenario("repaired"), t_end=0.01, faults=False)
+    labels = _legend_labels(plot_follower_states(run, 0))
+    assert all(nm in labels for nm in run.layout.follower_names) and "median" not in labels
