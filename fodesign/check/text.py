@@ -112,7 +112,8 @@ def _fo_lines(followers) -> list[str]:
     for f in rows:
         st, fb = f.fo.stability, f.fo.feedback
         verdict = {True: "stable", False: "unstable", None: "undecided"}[st.stable]
-        gain = (f"K found, |K| = {_fmt(fb.gain_norm)}, sector margin "
+        how = " by pole placement" if getattr(fb, "method", "lmi") == "place_poles" else ""
+        gain = (f"K found{how}, |K| = {_fmt(fb.gain_norm)}, sector margin "
                 f"{_fmt(math.degrees(fb.margin))} deg" if fb.ok else
                 f"no K ({'; '.join(fb.reasons) or fb.feasible})")  # fmt: skip
         out.append(f"  {f.name}: A {verdict} by LMI (Matignon: "
