@@ -56,6 +56,15 @@ BYTES_PER_STATE_SHORT = 24 * 1024
 #: MiB at Q = 200 and 3161 MiB at Q = 400, ~90 B per row and state in-process beyond the
 #: blocks; the former 3 x 8 B estimated 624 and 1184 MiB (-60 %), 72 B gives 1719 and 3373 MiB.
 BYTES_PER_SAVED_ROW_STATE = 72
+#: Bytes per kept row and state of a full-history run (``fft``, ``naive``) beyond the solver's:
+#: the Trajectory's copy of the row and its post-processing (the controls through the mapped
+#: CasADi Function, the observer error), which tracemalloc does not see (issue 25, class 10).
+#: Peak RSS of ``fodesign simulate`` (synthetic ``repaired``, Q = 200, 8006 states, history fft,
+#: --no-plots): 204 MiB at 3 rows, 406 / 610 / 941 MiB at T = 0.25 / 0.5 / 1 s, i.e. 96-106 B
+#: per row and state, of which the solver's 48 + 24 (blocks) are counted above; 40 covers the
+#: rest: the estimate is then 1.25-1.4 x the measured growth (0.7-1.0 x the whole RSS with the
+#: interpreter's ~170 MiB, which no estimate here counts). It was 72 B, 0.55-0.8 x.
+BYTES_PER_KEPT_ROW_STATE = 40
 BYTES_PER_CHUNK_STATE = 24
 #: Fixed part (CasADi Functions, scratch of the FFT): small next to a long run.
 BYTES_FIXED = 64 * 2**20
@@ -135,8 +144,11 @@ def estimate_run(t_end: float, step: float, states: int, *, evals_per_step: floa
     rows = float(steps) + 1.0
     block = min(rows, CHUNK_ROWS) * BYTES_PER_CHUNK_STATE * states + BYTES_FIXED
     secs = rows * evals_per_step * (SECONDS_PER_EVAL + SECONDS_PER_EVAL_STATE * states)
+    every = max(int(save_every), 1)  # the solver's count: every k-th row and the last one
+    saved = math.floor(steps / every) + 1.0 + (1.0 if steps % every else 0.0)
     if history != "soe":
-        need = rows * (BYTES_PER_STEP_STATE * states + BYTES_PER_STEP) + block
+        need = (rows * (BYTES_PER_STEP_STATE * states + BYTES_PER_STEP)
+                + saved * BYTES_PER_KEPT_ROW_STATE * states + block)  # fmt: skip
         return Estimate(steps=float(steps), states=int(states), bytes=need, seconds=secs,
                         history=history)  # fmt: skip
     tol = SOE_TOL if soe_tol is None else float(soe_tol)
@@ -144,8 +156,6 @@ def estimate_run(t_end: float, step: float, states: int, *, evals_per_step: floa
     hist = float(HISTORIES["soe"].memory(n, int(states), int(n_orders), tol))
     modes = hist / (8.0 * max(int(states), 1))  # ~K + local part per state
     # the saved rows, their copy in the Trajectory and the buffers of its post-processing
-    every = max(int(save_every), 1)  # the solver's count: every k-th row and the last one
-    saved = math.floor(steps / every) + 1.0 + (1.0 if steps % every else 0.0)
     kept = saved * BYTES_PER_SAVED_ROW_STATE * states
     # every row kept: the solver also keeps every row's d(t), tau(t) samples (fde.grid.sample)
     full = rows * BYTES_PER_CHUNK_STATE * states if int(save_every) == 1 else 0.0
