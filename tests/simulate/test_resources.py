@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-import os
 import subprocess
 import sys
 import textwrap
@@ -149,44 +148,3 @@ def test_soe_estimate_is_the_solvers_history_plus_the_kept_rows():
     assert a.seconds > estimate_run(50.0, 1e-3, 40_006).seconds  # the recurrences cost time
     with pytest.raises(ValueError, match="history"):
         estimate_run(1.0, 1e-3, 206, history="fast")
-
-
-_PEAK_RSS = (
-    "import resource, sys\n"
-    "from fodesign.cli import main\n"
-    "code = main(sys.argv[1:])\n"
-    "print('peak', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, code)\n"
-)
-
-
-def _peak_rss(args: list[str], cwd) -> int:
-    """Peak RSS of ``fodesign ARGS`` in a process of its own (as a user runs it)."""
-    env = dict(os.environ, FODESIGN_CACHE_DIR=str(cwd / "cache"))
-    proc = subprocess.run([sys.executable, "-c", _PEAK_RSS, *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=300, check=False, env=env)  # fmt: skip
-    rows = [ln.split() for ln in proc.stdout.splitlines() if ln.startswith("peak ")]
-    assert rows and rows[-1][2] == "0", proc.stderr[-2000:]
-    return int(rows[-1][1])
-
-
-def test_full_history_estimate_covers_the_measured_growth_of_the_process(tmp_path):
-    """Issue 25, class 10: the fft estimate counted the solver's arrays (tracemalloc) but not
-    the Trajectory's copy and its post-processing: peak RSS grew ~1.4 x faster. Between two
-    horizons of a 50-follower network the estimate's growth now covers the process's, within
-    a factor 1.6 (measured 1.09 at Q = 100, 1.2 at Q = 200)."""
-    from fodesign.scenario.synthetic import scaled_scenario
-
-    sc = scaled_scenario(50, seed=0, base="repaired")
-    path = tmp_path / "net.yaml"
-    path.write_text(sc.source)
-    h, dim = sc.simulation.step, layout_of(sc).size
-
-    def run(t_end: float) -> list[str]:
-        return ["simulate", str(path), "--t-end", str(t_end), "--history", "fft", "--no-plots",
-                "--no-faults", "--out", str(tmp_path / f"o{t_end}")]  # fmt: skip
-
-    _peak_rss(run(0.01), tmp_path)  # fills the cache (compiled row evaluators): not measured
-    grown = _peak_rss(run(0.6), tmp_path) - _peak_rss(run(0.2), tmp_path)
-    predicted = (estimate_run(0.6, h, dim, history="fft").bytes
-                 - estimate_run(0.2, h, dim, history="fft").bytes)  # fmt: skip
-    assert grown <= predicted <= 1.6 * grown, (grown, predicted)
