@@ -9,8 +9,10 @@ byte changed outside ``--out`` and the user's files byte-identical.
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import os
+import re
 import socket
 import threading
 from pathlib import Path
@@ -513,10 +515,345 @@ def test_a_fault_after_t_end_is_a_warning(tmp_path, capsys):
     res = run_inproc(["simulate", str(write(tmp_path, d)), "--no-plots", "--out", str(out)],
                      capsys)  # fmt: skip
     assert_clean(res, 0)
-    warn = [ln for ln in res.err.splitlines() if "warning" in ln]
+    warn = [ln for ln in res.err.splitlines() if "warning" in ln and "faults" in ln]
     assert len(warn) == 1 and "followers[0].faults[0].start" in warn[0] and "never" in warn[0]
     # a shorter --t-end is deliberate: no warning
     res = run_inproc(["simulate", "repaired", "--t-end", "0.02", "--no-plots", "--out",
                       str(out)], capsys)  # fmt: skip
     assert_clean(res, 0)
     assert "warning" not in res.err
+
+
+def test_a_vanishing_fuzzy_spread_is_refused_naming_it(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    d["fuzzy"]["sets"][0][0]["lower_spread"] = 1e-300  # 0.5 / sigma^2: ZeroDivisionError
+    out = tmp_path / "o"
+    res = run_inproc(["simulate", str(write(tmp_path, d)), "--t-end", "0.02", "--no-plots",
+                      "--out", str(out)], capsys)  # fmt: skip
+    assert_clean(res, 2, "fuzzy.sets[0][0].lower_spread")
+    assert listing(out) == []
+
+
+def test_a_dwell_longer_than_any_run_keeps_the_first_mode(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base("switching")
+    d["topology"]["switching"]["dwell"] = 1e16  # 1e19 steps per dwell: OverflowError
+    out = tmp_path / "o"
+    res = run_inproc(["simulate", str(write(tmp_path, d)), "--t-end", "0.02", "--no-plots",
+                      "--no-faults", "--out", str(out)], capsys)  # fmt: skip
+    assert_clean(res, 0)
+    from fodesign.simulation import load_trajectory
+
+    sw = load_trajectory(out / "trajectory.npz").options["switching"]
+    assert sw["dwell_steps"] > 20 and sw["dwell"] > 0.02  # one interval covers the run
+
+
+def test_a_delay_longer_than_the_run_is_a_warning(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    d["simulation"]["t_end"] = 1.0
+    d["followers"][1]["delay"] = "5"  # g_i1 would only ever read the initial history
+    d["followers"][2]["delay"] = "0.5 + 0.7*sin(t)**2"  # > t on (0, 0.5] only: it acts later
+    out = tmp_path / "o"
+    res = run_inproc(["simulate", str(write(tmp_path, d)), "--no-plots", "--no-faults",
+                      "--step", "0.01", "--out", str(out)], capsys)  # fmt: skip
+    assert_clean(res, {0, 3})
+    warn = [ln for ln in res.err.splitlines() if "warning" in ln and "delay" in ln]
+    assert len(warn) == 1 and "followers[1].delay" in warn[0], res.err
+    assert "followers[2]" not in warn[0] and "initial history" in warn[0]
+
+
+def test_the_last_step_ends_at_t_end(tmp_path, capsys):
+    out = tmp_path / "o"
+    res = run_inproc(["simulate", "repaired", "--step", "0.7", "--t-end", "1", "--no-plots",
+                      "--no-faults", "--out", str(out)], capsys)  # fmt: skip
+    assert_clean(res, {0, 3})  # h = 0.5 is far too coarse: it may blow up, never after t_end
+    assert "step 0.7 shortened: 2 equal steps end at t_end" in res.out
+    with np.load(out / "trajectory.npz") as z:
+        t = z["t"]
+    assert t[-1] <= 1.0 and np.allclose(np.diff(t), 0.5)
+    times = [float(x) for x in re.findall(r"at t = ([0-9.e+-]+) s", res.err)]
+    assert all(x <= 1.0 for x in times)
+
+
+def test_a_matrix_entry_near_overflow_is_refused_naming_it(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    d["followers"][0]["A"][0][1] = 1e308  # every product in the check overflowed to inf
+    res = run_inproc(["check", str(write(tmp_path, d))], capsys)
+    assert_clean(res, 2, "followers[0].A[0][1]")
+    assert "1e+308" in res.err and "hold" not in res.out + res.err
+
+
+# ----------------------------------------------------------------------------- 13. tune files
+def _nan_gain(d: dict) -> str:
+    text = json.dumps(d)
+    return text.replace(json.dumps(d["gains"]["baselines.pid.kp"]), "[NaN, 1.0, 1.0]")
+
+
+@pytest.mark.parametrize(
+    ("edit", "slot", "says"),
+    [
+        (lambda d: d.__setitem__("tuning_seeds", ["0", "1"]), "pid", "tuning_seeds[0]"),
+        (lambda d: d["tuning_seeds"].append(1003), "pid", "evaluation seeds"),
+        (_nan_gain, "pid", "NaN"),
+        (lambda d: d["gains"]["baselines.pid.kd"].pop(), "pid", "gains.baselines.pid.kd"),
+        (lambda d: "[" * 100_000 + "]" * 100_000, "pid", "nested"),
+        (lambda d: " " * (2 << 20), "pid", "MiB"),
+        (None, "symbolic", "controller"),  # a PID file in the proposed law's slot
+    ],
+    ids=["string-seeds", "evaluation-seed", "nan-gain", "short-gains", "deep", "huge", "slot"],
+)
+def test_tune_files_are_validated_before_any_simulation(tmp_path, capsys, edit, slot, says):
+    from fodesign.compare.fair import shipped_files
+
+    tuned = tmp_path / "tuned"
+    tuned.mkdir()
+    for (sc, ctrl), path in shipped_files(["repaired", "moving"]).items():
+        (tuned / f"{sc}-{ctrl}.json").write_bytes(Path(path).read_bytes())
+    pid = json.loads((tuned / "repaired-pid.json").read_text())
+    text = edit(pid) if edit is not None else None
+    bad = tuned / f"repaired-{slot}.json"
+    bad.write_text(text if isinstance(text, str) else json.dumps(pid))
+    before, out = snapshot(tuned), tmp_path / "out"
+    res = run_inproc(["report", "repaired", "--quick", "--tuned", str(tuned), "--out", str(out),
+                      "-q"], capsys)  # fmt: skip
+    assert_clean(res, 2, "--tuned")
+    assert bad.name in res.err and says in res.err, res.err
+    assert res.seconds < 30, "refused before any simulation"
+    assert not out.exists() and snapshot(tuned) == before
+
+
+# ----------------------------------------------------------------------------- 12. the caches
+def _damage(libs: list[Path]) -> None:
+    """The first library replaced by a foreign ELF (another cached library: it loads, but has
+    none of the expected symbols), the second by random bytes, a third (if any) emptied."""
+    foreign = libs[-1].read_bytes()
+    libs[0].write_bytes(foreign)
+    libs[1].write_bytes(np.random.default_rng(0).bytes(4096))
+    if len(libs) > 2:
+        libs[2].write_bytes(b"")
+
+
+@pytest.mark.parametrize(
+    ("extra", "under"),
+    [(["--history", "soe", "--engine", "c"], "fde"), (["--controller", "c"], "codegen")],
+    ids=["solver-loop", "codegen-controllers"],
+)
+def test_a_damaged_cached_library_is_rebuilt(tmp_path, capsys, monkeypatch, extra, under):
+    from fodesign.compiler import verified_library
+    from fodesign.fde import compiled_build
+
+    monkeypatch.setenv("FODESIGN_CACHE_DIR", str(tmp_path / "cache"))  # what run_limited uses
+    monkeypatch.setattr(compiled_build, "_LOADED", {})  # build into this cache, not from memory
+    cmd = ["simulate", "repaired", "--t-end", "0.02", "--no-plots", *extra]
+    assert run_inproc([*cmd, "--out", str(tmp_path / "warm")], capsys).code == 0
+    libs = sorted((tmp_path / "cache" / under).rglob("*.so"))
+    assert len(libs) >= 2 and all(verified_library(p) for p in libs)
+    _damage(libs)
+    assert not any(verified_library(p) for p in libs[:2])
+    res = run_limited([*cmd, "--out", str(tmp_path / "again")], tmp_path)  # a fresh dlopen
+    assert_clean(res, 0)
+    assert all(verified_library(p) for p in libs), "every damaged library rebuilt"
+    assert (tmp_path / "again" / "trajectory.npz").is_file()
+
+
+def test_a_compiler_command_that_is_not_shell_syntax_names_cc(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("CC", "gcc '")
+    monkeypatch.setenv("FODESIGN_CACHE_DIR", str(tmp_path / "cache"))
+    out = tmp_path / "out"
+    res = run_inproc(["simulate", "repaired", "--t-end", "0.02", "--no-plots", "--history", "soe",
+                      "--out", str(out)], capsys)  # fmt: skip
+    assert_clean(res, 2, "CC")
+    assert "gcc '" in res.err and listing(out) == []
+
+
+# ----------------------------------------------------------------------------- 11, 17. names
+def test_tune_on_a_scenario_whose_faults_never_clear(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    for f in d["followers"]:
+        for w in f.get("faults", []):
+            w.pop("end", None)  # valid: the fault never clears
+    out = tmp_path / "t.json"
+    res = run_inproc(["tune", str(write(tmp_path, d)), "--controller", "type1", "--budget", "3",
+                      "--tuning-seeds", "1", "--horizon", "0.02", "--step", "0.002",
+                      "--workers", "1", "--out", str(out), "-q"], capsys)  # fmt: skip
+    assert_clean(res, 0)
+    assert "unknown path" not in res.err and json.loads(out.read_text())["gains"]
+
+
+@pytest.mark.parametrize(
+    ("report", "field", "says"),
+    [
+        ({"fair": ["repaired", "nosuch"]}, "report.fair[1]", "'nosuch'"),
+        ({"fair": ["repaired", "{broken}"]}, "report.fair[1]", "followers[0].A"),
+        ({"companions": ["nosuch"]}, "report.companions[0]", "'nosuch'"),
+    ],
+    ids=["fair-unknown", "fair-broken-file", "companion-unknown"],
+)
+def test_a_broken_fair_or_companion_entry_fails_before_any_run(tmp_path, capsys, report, field,
+                                                               says):  # fmt: skip
+    from tests.hostile.test_hostile import base
+
+    bad = base()
+    bad["followers"][0]["A"] = [[1, 2], [3, 4]]
+    broken = write(tmp_path, bad, "broken.yaml")
+    d = base()
+    d["report"] = {k: [str(broken) if v == "{broken}" else v for v in vs]
+                   for k, vs in report.items()}  # fmt: skip
+    out = tmp_path / "out"
+    res = run_inproc(["report", str(write(tmp_path, d)), "--quick", "--retune", "--out",
+                      str(out), "-q"], capsys)  # fmt: skip
+    assert_clean(res, 2, field)
+    assert says in res.err and "base:" not in res.err
+    assert res.seconds < 30 and not out.exists()
+
+
+def test_a_number_just_outside_its_range_is_echoed_with_its_digits(tmp_path, capsys):
+    from tests.hostile.test_hostile import base
+
+    d = base()
+    d["order"] = 1.0000001
+    res = run_inproc(["check", str(write(tmp_path, d))], capsys)
+    assert_clean(res, 2, "order")
+    assert "got 1.0000001" in res.err
+
+
+# ----------------------------------------------------------------------------- 18. feedback
+def test_an_ill_conditioned_controllable_pair_gets_a_confirmed_k():
+    from lmi import fo_state_feedback
+
+    a, b = np.diag([1.0, 1.1, 1.2, 1.3]), np.ones((4, 1))  # cond(ctrb) = 2.2e4
+    res = fo_state_feedback(a, b, 0.85)
+    assert res.ok and res.feasible and res.method == "place_poles"
+    lam = np.linalg.eigvals(a + b @ res.K)  # confirmed here, independently of the result
+    assert np.all(np.abs(np.angle(lam)) > 0.85 * np.pi / 2)
+    assert res.gain_norm == pytest.approx(np.linalg.norm(res.K, 2)) and res.lmi_max_eig < 0
+
+
+def test_a_pair_beyond_confirmation_says_ill_conditioned_with_the_gain():
+    from lmi import fo_state_feedback
+
+    a, b = np.diag([1.0, 1.05, 1.1, 1.15, 1.2]), np.ones((5, 1))  # cond(ctrb) = 3.6e6
+    res = fo_state_feedback(a, b, 0.85)
+    assert not res.ok and res.feasible is None and res.witness is None
+    assert any("ill-conditioned: K exists" in r and "|K| ~" in r for r in res.reasons)
+
+
+def test_a_large_a_with_b_identity_is_never_uncontrollable():
+    from lmi import fo_state_feedback
+
+    a = np.array([[0.0, 1e12, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, -5.0]])
+    res = fo_state_feedback(a, np.eye(3), 0.85)  # PBH on [A, B] scaled as one said 'no K'
+    assert res.witness is None and res.feasible is not False
+    if res.ok:
+        lam = np.linalg.eigvals(a + res.K)
+        assert np.all(np.abs(np.angle(lam)) > 0.85 * np.pi / 2)
+
+
+# ----------------------------------------------------------------------------- 10. schedulers
+@pytest.mark.parametrize(
+    "cmd",
+    [
+        ["tune", "repaired", "--controller", "pid", "--budget", "3", "--horizon", "0.02",
+         "--step", "0.002", "--out", "{out}/t.json", "-q"],
+        ["report", "repaired", "--quick", "--out", "{out}", "-q"],
+    ],
+    ids=["tune", "report"],
+)  # fmt: skip
+def test_every_scheduler_command_waits_at_most_its_worker_timeout(tmp_path, capsys, cmd):
+    distributed = pytest.importorskip("distributed")
+    out = tmp_path / "out"
+    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp",
+                                  dashboard_address=":0", silence_logs=40) as cluster:  # fmt: skip
+        res = run_inproc([a.format(out=out) for a in cmd] + ["--scheduler",
+                         cluster.scheduler_address, "--worker-timeout", "1"], capsys)  # fmt: skip
+    assert_clean(res, 2, "--scheduler")
+    assert "--worker-timeout" in res.err and res.seconds < 30
+    assert listing(out) == []
+
+
+def _yaml_nodes(text: str) -> int:
+    count, stack = 0, [yaml.compose(text)]
+    while stack:
+        node = stack.pop()
+        count += 1
+        if isinstance(node, yaml.MappingNode):
+            stack.extend(x for pair in node.value for x in pair)
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
+    return count
+
+
+def test_every_file_scenario_scale_writes_is_one_its_loaders_read(capsys):
+    """1500 followers (101 499 nodes) were refused by the 100 000-node bound: the largest scale
+    (MAX_FOLLOWERS), extrapolated from two small ones, fits the node and size bounds."""
+    from fodesign.atomic import MAX_INPUT_BYTES
+    from fodesign.scenario.safe_yaml import MAX_YAML_NODES
+    from fodesign.scenario.synthetic import MAX_FOLLOWERS
+
+    texts = {}
+    for q in (10, 30):
+        res = run_inproc(["scenario", "scale", "repaired", "--followers", str(q)], capsys)
+        assert_clean(res, 0)
+        texts[q] = res.out
+    nodes = {q: _yaml_nodes(t) for q, t in texts.items()}
+    size = {q: len(t.encode()) for q, t in texts.items()}
+
+    def at_most(v: dict) -> float:  # linear in the followers (each adds its block and edges)
+        return v[30] + (v[30] - v[10]) / 20 * (MAX_FOLLOWERS - 30)
+
+    assert at_most(nodes) <= MAX_YAML_NODES and at_most(size) <= MAX_INPUT_BYTES
+
+
+@pytest.fixture(scope="module")
+def wide_run():
+    """A 20-follower network (more than MAX_LINES agents), 10 steps."""
+    from fodesign.scenario.synthetic import scaled_scenario
+    from fodesign.simulation import simulate
+
+    return simulate(scaled_scenario(20, seed=0, base="repaired"), t_end=0.01, faults=False)
+
+
+def _legend_labels(fig) -> list[str]:
+    out = []
+    for ax in fig.axes:
+        if ax.get_legend() is not None:
+            out += [t.get_text() for t in ax.get_legend().get_texts()]
+    return out
+
+
+def test_plots_of_a_large_network_aggregate(wide_run):
+    from fodesign.report.figures import (
+        MAX_LINES,
+        plot_adaptive_gains,
+        plot_controls,
+        plot_follower_states,
+    )
+
+    names = wide_run.layout.follower_names
+    assert len(names) > MAX_LINES
+    for fig in (plot_follower_states(wide_run, 0), plot_controls(wide_run),
+                plot_adaptive_gains(wide_run)):  # fmt: skip
+        labels = _legend_labels(fig)
+        assert "median" in labels and len(labels) <= 10, labels
+        assert names[0] in labels and names[-1] in labels
+        lines = sum(len(ax.get_lines()) for ax in fig.axes)
+        assert lines <= 8 * len(fig.axes), "no line per follower"
+
+
+def test_plots_of_a_small_network_name_every_follower():
+    from fodesign.report.figures import plot_follower_states
+    from fodesign.scenario import load_scenario
+    from fodesign.simulation import simulate
+
+    run = simulate(load_scenario("repaired"), t_end=0.01, faults=False)
+    labels = _legend_labels(plot_follower_states(run, 0))
+    assert all(nm in labels for nm in run.layout.follower_names) and "median" not in labels

@@ -29,7 +29,7 @@ def test_estimate_is_arithmetic_on_steps_and_states():
     est = estimate_run(1e12, 1e-3, 206)
     assert est.steps == pytest.approx(1e15) and est.states == 206
     # (N + 1) rows of the per-step cost, plus the fixed part
-    per_row = res.BYTES_PER_STEP_STATE * 206 + res.BYTES_PER_STEP
+    per_row = (res.BYTES_PER_STEP_STATE + res.BYTES_PER_KEPT_ROW_STATE) * 206 + res.BYTES_PER_STEP
     chunk = res.CHUNK_ROWS * res.BYTES_PER_CHUNK_STATE * 206
     assert est.bytes == pytest.approx((1e15 + 1) * per_row + chunk + res.BYTES_FIXED)
     tiny = estimate_run(50.0, 1e-300, 206)  # no overflow, no allocation: just a huge number
@@ -74,6 +74,7 @@ def test_estimate_bounds_the_measured_memory():
     p1, p2 = _peak_bytes(sc, n1 * h), _peak_bytes(sc, n2 * h)
     e1, e2 = estimate_run(n1 * h, h, dim).bytes, estimate_run(n2 * h, h, dim).bytes
     slope, est = (p2 - p1) / (n2 - n1), (e2 - e1) / (n2 - n1)
+    est -= res.BYTES_PER_KEPT_ROW_STATE * dim  # post-processing tracemalloc does not see
     assert slope <= est <= 1.5 * slope, (slope, est)
     assert p1 <= e1 and p2 <= e2
 
