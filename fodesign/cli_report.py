@@ -130,11 +130,12 @@ def _check_fair_scenarios(scenario: str, names: list[str], opts) -> None:
 
 
 def _validate_tune_files(files: dict, opts, field: str | None) -> None:
-    """Each tune file checked by :func:`fodesign.tune.check_tune_file` (schema, seeds, slot,
+    """Each tune file checked by :func:`fodesign.tune.files.check_tune_file` (schema, seeds, slot,
     gains) before any simulation; ``field`` is ``--tuned``, or ``None`` for a shipped file
     (then the file names itself)."""
     from fodesign.compare.fair import display_path, seed_sets
-    from fodesign.tune import check_tune_file, scenario_data
+    from fodesign.tune import scenario_data
+    from fodesign.tune.files import check_tune_file
 
     _, evaluation = seed_sets(opts)
     n_state: dict[str, int] = {}
@@ -166,7 +167,7 @@ def _fair_comparison(args: argparse.Namespace, files: tuple[dict | None, bool],
         if not args.quiet:
             print(f"fodesign report: {line}", file=sys.stderr, flush=True)
 
-    from fodesign.sweep.runner import _close, scheduler_client
+    from fodesign.sweep import close_client, scheduler_client
 
     stability = shipped_stability() if shipped else None
     client = scheduler_client(args.scheduler, args.worker_timeout)  # None: a LocalCluster
@@ -176,7 +177,7 @@ def _fair_comparison(args: argparse.Namespace, files: tuple[dict | None, bool],
                                workers=args.workers, client=client, say=say)  # fmt: skip
     finally:
         if client is not None:
-            _close(client)
+            close_client(client)
 
 
 def add_report(sub) -> None:

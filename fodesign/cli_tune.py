@@ -132,7 +132,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
             print(f"tune {ctrl}: {done}/{budget} simulations (max), best objective {best:.6g}",
                   file=sys.stderr, flush=True)  # fmt: skip
 
-    from fodesign.sweep.runner import _close, scheduler_client
+    from fodesign.sweep import close_client, scheduler_client
 
     client = scheduler_client(args.scheduler, args.worker_timeout)  # None: a LocalCluster
     try:
@@ -143,7 +143,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
                    workers=args.workers, client=client, progress=progress)  # fmt: skip
     finally:
         if client is not None:
-            _close(client)
+            close_client(client)
     write_json(out, json_ready(res))
     state = "converged" if res["converged"] else f"not converged ({res['stop_reason']})"
     print(

@@ -12,12 +12,20 @@ dotted scenario paths; each case (:mod:`~fodesign.sweep.draw`) takes its numbers
     rows = fodesign.sweep.run_variants(camp, [{"controller.sign_k": k} for k in (10, 20)])
 """
 
-from fodesign.sweep.runner import close_client, dask_client, jobs, run, run_variants
+from fodesign.sweep.runner import (
+    close_client,
+    dask_client,
+    jobs,
+    run,
+    run_variants,
+    scheduler_client,
+)
 from fodesign.sweep.spec import Campaign, campaign_from_data, list_campaigns, load_campaign
 from fodesign.sweep.worker import run_case
 
 __all__ = [
     "close_client",
+    "scheduler_client",
     "dask_client",
     "Campaign", "campaign_from_data", "jobs", "list_campaigns", "load_campaign", "run",
     "run_case", "run_variants",

@@ -62,7 +62,7 @@ def test_soe_memory_does_not_grow_with_the_steps(repaired):
 
 def test_auto_picks_soe_when_the_full_history_does_not_fit(repaired):
     dim, h = layout_of(repaired).size, repaired.simulation.step
-    fft = estimate_run(1.5, h, dim, history="fft").bytes
+    fft = estimate_run(1.5, h, dim, history="fft", save_every=500).bytes
     soe = estimate_run(1.5, h, dim, history="soe", save_every=500, n_orders=3).bytes
     assert soe < fft - 2**20
     kw = {"t_end": 1.5, "history": "auto", "save_every": 500}

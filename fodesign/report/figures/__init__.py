@@ -19,6 +19,7 @@ from fodesign.report.figures.helpers import (
     save_figure,
 )
 from fodesign.report.figures.runs import (
+    MAX_LINES,
     plot_adaptive_gains,
     plot_containment_errors,
     plot_controls,
@@ -31,7 +32,7 @@ from fodesign.report.figures.runs import (
     write_simulation_figures,
 )
 
-__all__ = ["CONTROLLER_COLORS", "MAX_POINTS", "plot_adaptive_gains",
+__all__ = ["CONTROLLER_COLORS", "MAX_LINES", "MAX_POINTS", "plot_adaptive_gains",
            "plot_containment_errors", "plot_controls", "plot_follower_states",
            "plot_leader_divergence", "plot_metric_bars", "plot_observer_error",
            "plot_runtime_scaling", "plot_states_panels", "render_figure", "save_figure",
