@@ -22,6 +22,9 @@ def test_ctrl_c_on_the_process_group_stops_the_tuner_cleanly(tmp_path):
         [sys.executable, "-m", "fodesign.cli", "tune", "repaired", "--controller", "pid",
          "--budget", "400", "--workers", "2", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        # a terminal's shell starts fodesign with SIGINT at its default; a test process may
+        # not (an ignored signal is inherited), and then Ctrl-C could never reach the tuner
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     try:
         deadline = time.monotonic() + 120

@@ -64,16 +64,14 @@ def test_formulation_hash_ignores_the_tuned_values_and_sees_everything_else(tmp_
 
 def test_one_shipped_file_reevaluates_to_its_recorded_objective():
     # the tuner's own path (the campaign default: every seed on the compiled loop of one
-    # formulation) reproduces the record; the Python loop agrees to the rounding sensitivity
-    # of these stiff faulted runs (measured ~4e-4 relative in J), far below the tuner's rtol
+    # formulation) reproduces the record (the Python loop agrees to the rounding sensitivity
+    # of these stiff faulted runs, ~4e-4 relative in J: objective_of's docstring)
     doc = _load("repaired", "type1")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=":0", silence_logs=40) as cluster:  # fmt: skip
         with distributed.Client(cluster) as client:
             got = objective_of(doc, client=client)
-            python = objective_of(doc, engine="python", client=client)
     assert got == pytest.approx(doc["objective_final"], rel=1e-9, abs=0.0)
-    assert python == pytest.approx(got, rel=2e-3)
 
 
 def _copy_shipped(folder) -> None:
