@@ -72,14 +72,14 @@ def _campaign(cases: int, t_end: float, extra: str = ""):
 def _clear_process_caches() -> None:
     """Forget every built formulation and shared sample (the path before issue 20)."""
     from fodesign.baselines import base
-    from fodesign.fde import compiled_loop, grid
+    from fodesign.fde import compiled_loop, delay_samples
     from fodesign.simulation import casadi_call
     from fodesign.symbolic import network
 
     network._FORMULATIONS.clear()
     base._CACHE.clear()
     casadi_call._MAPS.clear()
-    grid._SAMPLES.clear()
+    delay_samples._SAMPLES.clear()
     compiled_loop._STENCILS.clear()
     compiled_loop._stencil_bytes[0] = 0
 
