@@ -107,8 +107,8 @@ class CompiledController:
         self.output_names = tuple(CONTROLLER_OUTPUTS)
         self.input_sizes = tuple(sizes.input_sizes)
         self.output_sizes = tuple(sizes.output_sizes)
-        self.input_slices = _slices(self.input_names, self.input_sizes)
-        self.output_slices = _slices(self.output_names, self.output_sizes)
+        self.input_slices = flat_slices(self.input_names, self.input_sizes)
+        self.output_slices = flat_slices(self.output_names, self.output_sizes)
         self._in_slices = tuple(self.input_slices.values())
         self._out_slices = tuple(self.output_slices.values())
         self.n_in_total = sum(self.input_sizes)
@@ -251,19 +251,7 @@ class CompiledController:
 
     def pack(self, **inputs) -> np.ndarray:
         """Flat input vector (for :meth:`call_into`) from named inputs; missing ones are 0."""
-        unknown = set(inputs) - set(self.input_names)
-        if unknown:
-            raise TypeError(
-                f"pack: expected names in {list(self.input_names)}, got {sorted(unknown)}"
-            )
-        flat = np.zeros(self.n_in_total)
-        for name, value in inputs.items():
-            sl = self.input_slices[name]
-            arr = np.asarray(value, dtype=float).ravel()
-            if arr.size != sl.stop - sl.start:
-                raise ValueError(f"{name}: expected {sl.stop - sl.start} values, got {arr.size}")
-            flat[sl] = arr
-        return flat
+        return pack_named(self.input_slices, self.n_in_total, inputs, "pack")
 
     def unpack(self, flat: np.ndarray) -> dict[str, np.ndarray]:
         """Named outputs (copies) from a flat output vector."""
@@ -293,12 +281,29 @@ class CompiledController:
         return f"CompiledController({self.name!r}, library={str(self.library)!r})"
 
 
-def _slices(names, sizes) -> dict[str, slice]:
+def flat_slices(names, sizes) -> dict[str, slice]:
+    """``{name: slice}`` of consecutive blocks of ``sizes`` in one flat vector."""
     out, off = {}, 0
     for name, size in zip(names, sizes, strict=True):
         out[name] = slice(off, off + size)
         off += size
     return out
+
+
+def pack_named(slices: dict[str, slice], total: int, inputs: dict, what: str) -> np.ndarray:
+    """The flat vector of ``total`` entries with each named input at its slice (missing ones
+    0); an unknown name is a TypeError, a wrong size a ValueError naming the input."""
+    unknown = set(inputs) - set(slices)
+    if unknown:
+        raise TypeError(f"{what}: expected names in {list(slices)}, got {sorted(unknown)}")
+    flat = np.zeros(total)
+    for name, value in inputs.items():
+        sl = slices[name]
+        arr = np.asarray(value, dtype=float).ravel()
+        if arr.size != sl.stop - sl.start:
+            raise ValueError(f"{name}: expected {sl.stop - sl.start} values, got {arr.size}")
+        flat[sl] = arr
+    return flat
 
 
 def _build_key(cmd: list[str]) -> str:

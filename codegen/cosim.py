@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen.compiled import flat_slices, pack_named
 from codegen.fmu import fmu_variables
 from fodesign.errors import ScenarioError
 from fodesign.scenario.model import Scenario
@@ -59,14 +60,6 @@ _FROM_INPUT = {"params.obs": "obs", "params.beta": "beta", "params.mu": "mu",
                "params.n_hat": "n_hat", "params.m_hat": "m_hat",
                "params.xi_lower": "xi_lower", "params.xi_upper": "xi_upper", "in.s": "s",
                "in.obs_neighbors": "obs_neighbors", "in.leaders": "leaders"}  # fmt: skip
-
-
-def _slices(names, sizes) -> dict[str, slice]:
-    out, off = {}, 0
-    for name, size in zip(names, sizes, strict=True):
-        out[name] = slice(off, off + size)
-        off += size
-    return out
 
 
 def _fmpy():
@@ -185,8 +178,8 @@ class FmuController:
         in_sizes = [n, n, 1, 1, 1, 1, r * n, r * n, n * len(nb.followers), n * len(nb.leaders), 1]
         out_sizes = [n, n, 1, 1, 1, 1, r * n, r * n]
         self.input_names, self.output_names = tuple(CONTROLLER_INPUTS), tuple(CONTROLLER_OUTPUTS)
-        self.input_slices = _slices(self.input_names, in_sizes)
-        self.output_slices = _slices(self.output_names, out_sizes)
+        self.input_slices = flat_slices(self.input_names, in_sizes)
+        self.output_slices = flat_slices(self.output_names, out_sizes)
         self.n_in_total, self.n_out_total = sum(in_sizes), sum(out_sizes)
 
         want = fmu_variables(scenario, i, dt_min=1.0, horizon=2.0)  # names and members only
@@ -248,16 +241,7 @@ class FmuController:
 
     def __call__(self, **named) -> dict[str, np.ndarray]:
         """Evaluate with the named inputs of ``follower_controller`` (missing ones are 0)."""
-        unknown = set(named) - set(self.input_names)
-        if unknown:
-            raise TypeError(f"expected inputs in {list(self.input_names)}, got {sorted(unknown)}")
-        flat = np.zeros(self.n_in_total)
-        for name, value in named.items():
-            sl = self.input_slices[name]
-            arr = np.asarray(value, dtype=float).ravel()
-            if arr.size != sl.stop - sl.start:
-                raise ValueError(f"{name}: expected {sl.stop - sl.start} values, got {arr.size}")
-            flat[sl] = arr
+        flat = pack_named(self.input_slices, self.n_in_total, named, "inputs")
         out = np.empty(self.n_out_total)
         self.call_into(flat, out)
         return {name: out[sl].copy() for name, sl in self.output_slices.items()}
