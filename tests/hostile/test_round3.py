@@ -630,14 +630,21 @@ def test_tune_files_are_validated_before_any_simulation(tmp_path, capsys, edit, 
 
 
 # ----------------------------------------------------------------------------- 12. the caches
+def _replace(path: Path, data: bytes) -> None:
+    # a new file renamed over the old: this process has the old one mapped (run_inproc loaded
+    # it), and truncating a mapped library in place is a SIGBUS here when a page is next read
+    tmp = path.with_name(path.name + ".damaged")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
 def _damage(libs: list[Path]) -> None:
     """The first library replaced by a foreign ELF (another cached library: it loads, but has
     none of the expected symbols), the second by random bytes, a third (if any) emptied."""
-    foreign = libs[-1].read_bytes()
-    libs[0].write_bytes(foreign)
-    libs[1].write_bytes(np.random.default_rng(0).bytes(4096))
+    _replace(libs[0], libs[-1].read_bytes())
+    _replace(libs[1], np.random.default_rng(0).bytes(4096))
     if len(libs) > 2:
-        libs[2].write_bytes(b"")
+        _replace(libs[2], b"")
 
 
 @pytest.mark.parametrize(
