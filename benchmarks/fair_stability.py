@@ -12,6 +12,10 @@ scenario and the IT2 verdict. ``--out FILE`` writes the record; ``--ship`` write
     python benchmarks/fair_stability.py --quick    # the --quick protocol
     python benchmarks/fair_stability.py --tiny     # 1 tuning seed, 3 held-out seeds, T = 1 s:
                                                    # proves the script works, measures nothing
+    python benchmarks/fair_stability.py --b-from-shipped --ship
+                                                   # B = the shipped tune files (made by
+                                                   # make_tuned.py with the full protocol and
+                                                   # the stopping rule); only 2B is tuned
 """
 
 from __future__ import annotations
@@ -52,16 +56,30 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="compare against a second optimiser seed instead of 2B",
     )
+    ap.add_argument(
+        "--b-from-shipped",
+        action="store_true",
+        help="take the arm at B from the shipped tune files instead of tuning it again",
+    )
     ap.add_argument("--scenario", action="append", metavar="NAME")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", metavar="FILE.json")
     ap.add_argument("--ship", action="store_true", help="write fodesign/tuned/stability.json")
     args = ap.parse_args(argv)
+    if args.b_from_shipped and (args.tiny or args.quick):
+        ap.error("--b-from-shipped: expected the full protocol (the shipped files' own)")
 
     import distributed
 
     from fodesign.atomic import write_json
-    from fodesign.compare.fair import FULL, QUICK, FairOptions, fair_comparison, fair_scenarios
+    from fodesign.compare.fair import (
+        FULL,
+        QUICK,
+        FairOptions,
+        fair_comparison,
+        fair_scenarios,
+        shipped_files,
+    )
     from fodesign.tune import OPTIMISER_SEED, json_ready
 
     if args.tiny:
@@ -75,7 +93,12 @@ def main(argv: list[str] | None = None) -> int:
     with distributed.LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
                                   dashboard_address=":0", silence_logs=40) as cluster:  # fmt: skip
         with distributed.Client(cluster) as client:
-            first = fair_comparison(scenarios, options=opts, client=client, say=say)
+            if args.b_from_shipped:  # the same rule and protocol, already run: reuse it
+                files = shipped_files(scenarios)
+                first = fair_comparison(scenarios, options=opts, client=client, say=say,
+                                        tuned_files=files, shipped=True)  # fmt: skip
+            else:
+                first = fair_comparison(scenarios, options=opts, client=client, say=say)
             budgets = {(sc, c): t["simulations"] for sc, per in first["tuned"].items()
                        for c, t in per.items()}  # fmt: skip
             if args.second_seed:
@@ -84,6 +107,8 @@ def main(argv: list[str] | None = None) -> int:
                                          optimiser_seed=OPTIMISER_SEED + 1)  # fmt: skip
             else:
                 how = "converged budget B vs a fixed 2B per controller"
+                if args.b_from_shipped:
+                    how += " (B: the shipped tune files)"
                 fixed = {k: (2 * b, 2 * b) for k, b in budgets.items()}
                 second = fair_comparison(scenarios, options=opts, client=client, say=say,
                                          fixed_budgets=fixed)  # fmt: skip

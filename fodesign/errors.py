@@ -58,6 +58,18 @@ class FodesignError(Exception):
         self.message = message
         super().__init__(f"{field}: {message}" if field else message)
 
+    def __reduce__(self):
+        # the default pickles args only, which __init__ cannot take back: an error raised in a
+        # worker process (a campaign case, a report run) must reach the caller intact
+        return (_restored, (type(self), self.args, dict(self.__dict__)))
+
+
+def _restored(cls: type, args: tuple, state: dict) -> FodesignError:
+    err = cls.__new__(cls)
+    Exception.__init__(err, *args)
+    err.__dict__.update(state)
+    return err
+
 
 class ScenarioError(FodesignError, ValueError):
     """Invalid scenario, edge list or option (exit 2)."""

@@ -4,13 +4,15 @@ own exit code (2 for bad input), never as an internal error (exit 70) or a trace
 from __future__ import annotations
 
 import dataclasses
+import pickle
 
 import pytest
 
 from fodesign.cli import main
-from fodesign.compiler import CodegenError
-from fodesign.errors import EXIT_INVALID_INPUT, FodesignError
+from fodesign.compiler import CodegenError, CompileError
+from fodesign.errors import EXIT_INVALID_INPUT, BlowUpError, FodesignError, OutputPathError
 from fodesign.fde import FdeInputError
+from fodesign.fde.exceptions import WindowError
 from fodesign.scenario.plants import PaperPlant
 from fodesign.simulation import CONTROLLERS
 
@@ -33,6 +35,24 @@ def test_solver_and_codegen_errors_share_the_root():
         exc = cls("x", "expected y, got z")
         assert (exc.field, exc.exit_code) == ("x", EXIT_INVALID_INPUT)
         assert str(exc) == "x: expected y, got z"
+
+
+@pytest.mark.parametrize(
+    "exc",
+    [
+        FdeInputError("x", "expected y, got z"),
+        WindowError(0.5, 2, -1.0),
+        CompileError(["gcc", "-c", "a.c"], "a.c:1: error: nope\nmore"),
+        BlowUpError("F1.s1 is non-finite at t = 0.3 s"),
+        OutputPathError("--out", "expected a folder, got a file"),
+    ],
+    ids=lambda e: type(e).__name__,
+)
+def test_errors_survive_pickling(exc):
+    # an error raised in a worker process (dask, a process pool) reaches the caller pickled
+    back = pickle.loads(pickle.dumps(exc))
+    assert type(back) is type(exc) and str(back) == str(exc) and back.args == exc.args
+    assert vars(back) == vars(exc) and back.exit_code == exc.exit_code
 
 
 @pytest.fixture
