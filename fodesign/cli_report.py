@@ -30,6 +30,10 @@ def cmd_report(args: argparse.Namespace) -> int:
     # validate every option before anything runs or is written
     positive_options(("--t-end", args.t_end), ("--scaling-horizon", args.scaling_horizon),
                      ("--worker-timeout", args.worker_timeout))  # fmt: skip
+    if args.workers is not None:
+        from fodesign.sweep.runner import check_workers
+
+        check_workers(args.workers, args.scheduler)
     out = check_output_dir(args.out, "--out", files=REPORT_FILES, dirs=("figures", "tuned"))
     resolve_scenarios(args.scenario)  # unknown name / invalid file: exit 2 before any work
     sweep_plan(args.scenario, quick=args.quick, scaling_horizon=args.scaling_horizon)
@@ -47,7 +51,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     fair = _fair_comparison(args, files, command)
     report = build_report(args.scenario, t_end=args.t_end, quick=args.quick, command=command,
                           scaling_horizon=args.scaling_horizon, fair_comparison=fair,
-                          progress=not args.quiet, command_started=t0)  # fmt: skip
+                          progress=not args.quiet, command_started=t0,
+                          workers=args.workers)  # fmt: skip
     write_report(report, out)
     counts: dict[str, int] = {}
     for c in report.claims:
@@ -85,10 +90,6 @@ def _tune_files(args: argparse.Namespace) -> tuple[dict | None, bool]:
     )
     from fodesign.errors import ScenarioError
 
-    if args.workers is not None:
-        from fodesign.sweep.runner import check_workers
-
-        check_workers(args.workers, args.scheduler)
     if args.retune and args.tuned:
         raise ScenarioError("--retune", "expected either --retune or --tuned DIR, got both")
     opts = QUICK if args.quick else FULL
@@ -227,6 +228,7 @@ def add_report(sub) -> None:
         "--workers",
         type=int,
         metavar="N",
-        help="LocalCluster workers of the fair comparison (default: cores)",
+        help="processes: the fair comparison's LocalCluster workers, and the pool of the "
+        "simulations and chaos tests (default: cores; the pool at most 2, 1 with --quick)",
     )
     rp.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")

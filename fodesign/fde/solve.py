@@ -7,6 +7,7 @@ what is kept of the trajectory in :mod:`.output`; here: set-up, the time loop an
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -275,7 +276,10 @@ def _compiled_loop(opts: Options, f, g, dim: int, delayed: bool, stats: dict[str
             "which numpy's BLAS does as fast (engine='c' compiles it anyway)"
         )
         return None
+    t0 = time.perf_counter()
     lib = _build.compiled_loop_or_reason(f, g, dim, delayed=delayed, required=required)
+    # generating, compiling or loading the loop is once per formulation, not the run's cost
+    stats["engine_build_seconds"] = time.perf_counter() - t0
     if isinstance(lib, str):
         stats["engine_reason"] = lib
         return None

@@ -35,8 +35,9 @@ SCHEMA_ID = "fodesign.metrics/1"
 #: The runtime sweep: ``sweep_t_end`` None is :func:`fodesign.report.timing.scaling_horizon`'s
 #: default (what fits ``SCALING_BUDGET`` s), unless ``--scaling-horizon`` is given.
 QUICK = {"t_end": 1.0, "sizes": QUICK_SIZES, "sweep_t_end": QUICK_HORIZON, "sweep_repeats": 1,
-         "chaos_t_end": 5.0, "chaos_step": 2e-3, "calls": 500}  # fmt: skip
-FULL = {"sizes": SIZES, "sweep_t_end": None, "sweep_repeats": 2,
+         "sweep_engine": "python", "chaos_t_end": 5.0, "chaos_step": 2e-3,
+         "calls": 500}  # fmt: skip
+FULL = {"sizes": SIZES, "sweep_t_end": None, "sweep_repeats": 2, "sweep_engine": "c",
         "chaos_t_end": 50.0, "integer_t_end": 30.0, "chaos_step": 1e-3, "calls": 5000}  # fmt: skip
 #: Why a companion scenario is measured beside the subject (metrics.json, the report's text).
 COMPANION_REASON = ("declared by the subject's report.companions: every simulation and "
@@ -142,54 +143,70 @@ def _certificates(scenarios, stage) -> tuple[dict, dict, dict, dict]:
     return checks, summaries, facts, equations
 
 
-def _simulations(scenarios, horizon, checks: dict, *, progress: bool, stage) -> list:
-    """Every planned run (fodesign.report.run.plan_runs), simulated and measured.
+def _runs_and_leaders(subject, scenarios, horizon, checks: dict, cfg, *, workers: int,
+                      progress: bool, stage) -> tuple[list, dict]:  # fmt: skip
+    """Every planned run (fodesign.report.run.plan_runs), simulated and measured, and the chaos
+    test of every scenario's leaders (the order-1 positive control on the subject), as tasks of
+    :func:`fodesign.report.pool.run_tasks` on ``workers`` processes.
 
     Where Assumption 1 fails, a controller that needs the hull weights ξ (a baseline) cannot
     be built: that run is left out (its claims are then not checkable), the others run.
     """
     from fodesign.errors import ScenarioError
+    from fodesign.report.chaos import leader_divergence
+    from fodesign.report.pool import Task, run_tasks
     from fodesign.report.run import execute, plan_runs
     from fodesign.simulation import text_progress
 
-    runs = plan_runs(list(scenarios), t_end=horizon)
-    results = []
-    for k, spec in enumerate(runs, 1):
-        stage(f"simulate {k}/{len(runs)}: {spec.key}, {spec.t_end:g} s")
-        try:
-            xi = checks[spec.scenario.name].part.analysis.hull_weights
-            res = execute(spec, progress=text_progress() if progress else None, hull_weights=xi)
-        except ScenarioError as exc:
-            if not checks[spec.scenario.name].part.unreachable:
-                raise
-            stage(f"  not simulated: {exc}")
-            continue
-        if res.traj.blowup is not None:
-            stage(f"  {res.traj.blowup.message}")
-        results.append(res)
-    return results
-
-
-def _leaders(subject, scenarios, cfg, stage) -> dict:
-    """Chaos test of every scenario's leaders; the order-1 positive control on the subject."""
-    from fodesign.report.chaos import leader_divergence
-
-    chaos = {}
+    chaos_kw = {"t_end": cfg["chaos_t_end"], "step": cfg["chaos_step"]}
+    tasks = []  # the chaos tests first: they are the longest
     for sc in scenarios:
-        stage(f"leaders of {sc.name}: divergence of nearby trajectories at order "
-              f"{sc.leaders[0].order:g}")  # fmt: skip
-        frac = leader_divergence(sc, t_end=cfg["chaos_t_end"], step=cfg["chaos_step"])
-        integer = None
+        what = f"leaders of {sc.name}: divergence of nearby trajectories"
+        tasks.append(Task(f"{what} at order {sc.leaders[0].order:g}", leader_divergence, (sc,),
+                          chaos_kw))  # fmt: skip
         if sc is subject:
-            stage("  positive control: the same leaders at order 1")
-            integer = leader_divergence(
-                sc,
-                alpha=1.0,
-                step=cfg["chaos_step"],
-                t_end=cfg.get("integer_t_end", cfg["chaos_t_end"]),
-            )
-        chaos[sc.name] = {"fractional": frac, "integer": integer}
-    return chaos
+            kw = chaos_kw | {"alpha": 1.0, "t_end": cfg.get("integer_t_end", cfg["chaos_t_end"])}
+            tasks.append(Task(f"leaders of {sc.name}: positive control, the same leaders at "
+                              "order 1", leader_divergence, (sc,), kw))  # fmt: skip
+    n_chaos = len(tasks)
+    runs = plan_runs(list(scenarios), t_end=horizon)
+    bar = text_progress() if progress and workers <= 1 else None  # one run at a time only
+    for k, spec in enumerate(runs, 1):
+        xi = checks[spec.scenario.name].part.analysis.hull_weights
+        tasks.append(Task(f"simulate {k}/{len(runs)}: {spec.key}, {spec.t_end:g} s", execute,
+                          (spec,), {"progress": bar, "hull_weights": xi}))  # fmt: skip
+    stage(f"{len(runs)} simulations and {n_chaos} chaos tests on {workers} "
+          f"process{'es' if workers > 1 else ''}")  # fmt: skip
+
+    def done(out, finished: int) -> None:
+        stage(f"done {finished}/{len(tasks)}: {out.task.label}")
+        res = out.value
+        if out.error is None and getattr(getattr(res, "traj", None), "blowup", None):
+            stage(f"  {res.traj.blowup.message}")
+
+    outcomes = run_tasks(tasks, workers=workers, done=done)
+    chaos: dict = {sc.name: {"fractional": None, "integer": None} for sc in scenarios}
+    k = 0
+    for sc in scenarios:
+        chaos[sc.name]["fractional"] = _value(outcomes[k])
+        k += 1
+        if sc is subject:
+            chaos[sc.name]["integer"] = _value(outcomes[k])
+            k += 1
+    results = []
+    for spec, out in zip(runs, outcomes[n_chaos:], strict=True):
+        if isinstance(out.error, ScenarioError) and checks[spec.scenario.name].part.unreachable:
+            stage(f"  {spec.key} not simulated: {out.error}")
+            continue
+        results.append(_value(out))
+    return results, chaos
+
+
+def _value(out):
+    """The outcome's value; the exception it raised, re-raised here (a bug, or bad input)."""
+    if out.error is not None:
+        raise out.error
+    return out.value
 
 
 def sweep_plan(scenario: str, *, quick: bool, scaling_horizon: float | None
@@ -227,7 +244,8 @@ def _timing(subject, base: str, cfg, sweep: tuple[float, str], *, quick: bool, s
     stage(f"time per controller update ({subject.name})")
     per_update = per_update_time(subject, calls=cfg["calls"], repeats=3 if quick else 5)
     scaling = runtime_scaling(base, cfg["sizes"], t_end=sweep[0], repeats=cfg["sweep_repeats"],
-                              horizon_rule=sweep[1], progress=stage)  # fmt: skip
+                              horizon_rule=sweep[1], engine=cfg["sweep_engine"],
+                              progress=stage)  # fmt: skip
     return per_update, scaling
 
 
@@ -278,6 +296,7 @@ def build_report(
     progress: bool = True,
     fair_comparison: dict | None = None,
     command_started: float | None = None,
+    workers: int | None = None,
 ) -> Report:
     """Run every part of the report and return it (nothing is written).
 
@@ -304,6 +323,9 @@ def build_report(
     command_started : float, optional
         ``time.perf_counter()`` when the command started: the recorded wall time is then the
         whole command's (the fair comparison included), not only this function's (issue 21).
+    workers : int, optional
+        Processes for the simulations and chaos tests (:mod:`fodesign.report.pool`); default
+        one per core (at most 2), 1 with ``quick``. The timing stages run alone afterwards.
     """
     from fodesign.report.claims import ClaimInputs, evaluate_claims
     from fodesign.report.figures.catalog import report_figures
@@ -315,17 +337,21 @@ def build_report(
     subject, companions = resolve_scenarios(scenario)
     scenarios = (subject, *companions)
     cfg = dict(QUICK if quick else FULL)
+    if workers is None:
+        from fodesign.report.pool import default_workers
+
+        workers = 1 if quick else default_workers()
     horizon = t_end if t_end is not None else (QUICK["t_end"] if quick else None)
     base = _sweep_base(scenario, companions)
     sweep = _sweep_horizon(base, cfg, scaling_horizon)  # refused before any work
 
     checks, summaries, facts, equations = _certificates(scenarios, stage)
-    results = _simulations(scenarios, horizon, checks, progress=progress, stage=stage)
+    results, chaos = _runs_and_leaders(subject, scenarios, horizon, checks, cfg,
+                                       workers=workers, progress=progress, stage=stage)  # fmt: skip
     runs = {(r.spec.scenario.name, r.spec.controller, r.spec.faults): r
             for r in results if not r.spec.bias}  # fmt: skip
     records = {k: r.record for k, r in runs.items()}
     bias = {r.spec.scenario.name: r.record for r in results if r.spec.bias}
-    chaos = _leaders(subject, scenarios, cfg, stage)
     per_update, scaling = _timing(subject, base, cfg, sweep, quick=quick, stage=stage)
     step_time = _step_time(scenarios, runs)
     claims = tuple(evaluate_claims(ClaimInputs(

@@ -10,7 +10,8 @@ Section 6 claims "average computation time per update was < 1 ms in MATLAB" and 
 - :func:`runtime_scaling` simulates synthetic networks
   (:func:`fodesign.scenario.synthetic.scaled_scenario`) of Q = 5 ... 1000 followers with the
   short-memory history (``history="soe"``, memory O(K) per state, independent of the steps)
-  in the Python time loop for every size (``engine="python"``: the same loop at every Q),
+  in the compiled time loop for every size (``engine="c"``, what ``"auto"`` runs: the same
+  loop at every Q; generating and compiling it is build time, not solver time),
   fits the solver's measured wall time linearly in the number of followers, and measures the
   containment quality of each run: the RMSE of the containment error (eqs. (11)-(12)) on the
   full solver grid (every step; no plotting stride) after the transient
@@ -118,6 +119,7 @@ class RuntimeScaling:
     rmse: tuple[float | None, ...]
     grid_points: tuple[int, ...]
     soe_modes: tuple[int | None, ...]
+    engine: str = "c"
 
 
 def _time_calls(fn: Callable[[], object], calls: int, repeats: int) -> float:
@@ -234,7 +236,8 @@ def sweep_seconds(
     rows = math.ceil(t_end / step) + 1
     for q in sizes:
         states = int(round(states0 + per_follower * q))
-        solver = estimate_run(t_end, step, states, history="soe", save_every=1).seconds
+        solver = estimate_run(t_end, step, states, history="soe", save_every=1,
+                              compiled=True).seconds  # fmt: skip
         rest = BUILD_SECONDS + BUILD_SECONDS_PER_STATE * states
         rest += rows * (POST_SECONDS_PER_ROW_STATE * states + POST_SECONDS_PER_ROW_PAIR * q * q)
         total += solver + rest
@@ -248,7 +251,8 @@ def scaling_horizon(
 
     The longest horizon, rounded down to 0.1 s (at least 0.1 s, at most the base scenario's
     ``t_end``), whose estimated total :func:`sweep_seconds` is at most ``budget`` seconds:
-    the cost is affine in the horizon, so ``(budget - fixed) / per_second``.
+    the cost is nearly affine in the horizon, so ``(budget - fixed) / per_second``, then
+    shortened by 0.1 s while the estimate exceeds the budget.
     """
     s0, per, h = _states(base, seed)
     kw = {"states0": s0, "per_follower": per, "step": h}
@@ -258,6 +262,9 @@ def scaling_horizon(
     raw = (budget - fixed) / per_second if per_second > 0 else cap
     horizon = min(cap, max(0.1, math.floor(raw * 10.0 + 1e-9) / 10.0))
     est = sweep_seconds(horizon, sizes, **kw)
+    while est > budget and horizon > 0.1 + 1e-9:  # the SOE modes grow like log T: not affine
+        horizon = round(horizon - 0.1, 1)
+        est = sweep_seconds(horizon, sizes, **kw)
     rule = (f"default: the longest horizon (a multiple of 0.1 s) whose estimated sweep cost -- "
             f"the simulator's solver estimate (fodesign.simulation.resources.estimate_run, "
             f"history soe) plus the measured build and per-row post-processing -- fits "
@@ -306,6 +313,7 @@ def runtime_scaling(
     seed: int = 0,
     repeats: int = 1,
     horizon_rule: str = "",
+    engine: str = "c",
     progress: Callable[[str], object] | None = None,
 ) -> RuntimeScaling:
     """Solver wall time and containment quality of synthetic networks with ``sizes`` followers
@@ -316,13 +324,16 @@ def runtime_scaling(
     the minimum is the least disturbed measurement). The first run hands over the containment
     error of every solver step (``simulate(observe=...)``), whose RMSE
     (:func:`fodesign.metrics.rmse`, streamed) is taken on the full grid over
-    :func:`quality_window`, while the run keeps about :data:`SCALING_ROWS` rows.
+    :func:`quality_window`, while the run keeps about :data:`SCALING_ROWS` rows. ``engine``
+    is the solver's time loop at every size: ``"c"`` (what ``"auto"`` runs for a user) or
+    ``"python"`` (the ``--quick`` report's: compiling one loop per size would cost more than
+    its 0.2 s sweep).
 
     Returns
     -------
     RuntimeScaling
-        ``wall_time`` is solver seconds (model build and post-processing excluded, in
-        ``build_time``); ``fit`` is :func:`linear_fit` of wall time on followers.
+        ``wall_time`` is solver seconds (model build, compiling the loop and post-processing
+        excluded, in ``build_time``); ``fit`` is :func:`linear_fit` of wall time on followers.
     """
     from fodesign.scenario.synthetic import scaled_scenario
 
@@ -331,23 +342,23 @@ def runtime_scaling(
     step = None
     for q in sizes:
         if progress is not None:
-            progress(f"runtime sweep: Q = {q} followers, {t_end:g} s, history soe")
+            progress(f"runtime sweep: Q = {q} followers, {t_end:g} s, history soe, {engine} loop")
         sc = scaled_scenario(int(q), seed=seed, base=base)
         step = sc.simulation.step
-        rows.append(_time_size(sc, float(t_end), start, repeats))
+        rows.append(_time_size(sc, float(t_end), start, repeats, engine))
     walls = [r["wall"] for r in rows]
     return RuntimeScaling(
         base=str(base), seed=seed, t_end=float(t_end), step=step, repeats=int(repeats),
         followers=tuple(int(q) for q in sizes), agents=tuple(r["agents"] for r in rows),
         wall_time=tuple(walls), build_time=tuple(r["build"] for r in rows),
         completed=tuple(r["done"] for r in rows), fit=linear_fit(list(sizes), walls),
-        history="soe", horizon_rule=horizon_rule, transient=float(TRANSIENT),
+        history="soe", engine=engine, horizon_rule=horizon_rule, transient=float(TRANSIENT),
         after_transient=after, rmse_window=(start, end), rmse=tuple(r["rmse"] for r in rows),
         grid_points=tuple(r["grid"] for r in rows), soe_modes=tuple(r["modes"] for r in rows),
     )  # fmt: skip
 
 
-def _time_size(sc: Scenario, t_end: float, start: float, repeats: int) -> dict:
+def _time_size(sc: Scenario, t_end: float, start: float, repeats: int, engine: str) -> dict:
     """Best solver wall time of ``sc`` over its runs, and the quality of the first run: the
     RMSE of every solver step, streamed (:class:`fodesign.metrics.RmseStream`) while only
     :func:`scaling_every` rows are kept."""
@@ -366,9 +377,8 @@ def _time_size(sc: Scenario, t_end: float, start: float, repeats: int) -> dict:
             seen[0] += len(t)
 
         t0 = time.perf_counter()
-        # one loop for every size: auto would compile the small networks' loop to C (3-5x
-        # cheaper per step) and not the large ones', which would bend the fit
-        tr = simulate(sc, t_end=t_end, history="soe", save_every=every, engine="python",
+        # one loop at every size (a fit across two loops would bend); a build is not solver time
+        tr = simulate(sc, t_end=t_end, history="soe", save_every=every, engine=engine,
                       observe=observe if k == 0 else None)  # fmt: skip
         if k == 0:  # the trajectory is the same every time: its quality once, on every step
             out["done"] = tr.blowup is None

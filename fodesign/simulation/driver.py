@@ -135,7 +135,9 @@ def simulate(
         of the network layout, reused after the call), whatever ``save_every`` keeps -- a
         metric on the full grid without keeping every row (e.g. with
         :func:`containment_rows` and :class:`fodesign.metrics.RmseStream`). Its time is not
-        part of ``wall_time``.
+        part of ``wall_time``, nor is building the compiled loop
+        (``solver_stats["engine_build_seconds"]``: generate, compile or load, once per
+        formulation).
 
     Returns
     -------
@@ -196,6 +198,7 @@ def simulate(
                 raise
             raise _start_error(loop) from None
         wall = time.perf_counter() - t0 - sol.stats.get("observe_seconds", 0.0)
+        wall -= sol.stats.get("engine_build_seconds", 0.0)
     options["solver_stats"] = {k: v for k, v in sol.stats.items()
                                if isinstance(v, int | float | str)}  # fmt: skip
     options["solver_save_every"] = solver_every

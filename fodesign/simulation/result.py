@@ -99,7 +99,8 @@ class Trajectory:
     options : dict
         Solver and controller options of the run.
     wall_time : float
-        Seconds spent in the solver (building the model excluded).
+        Seconds spent in the solver's time loop (building the model and the compiled loop
+        excluded: ``options["solver_stats"]["engine_build_seconds"]``).
     scenario : Scenario or None
         The scenario (rebuilt from its source text by :func:`load_trajectory`).
     state_names : tuple of str

@@ -1,0 +1,107 @@
+"""The report's independent work on worker processes, one per core.
+
+The closed-loop runs and the leaders' chaos tests of a report do not depend on each other, so
+:func:`run_tasks` runs them on a pool of ``workers`` processes (``spawn``: no state of the
+parent is shared) and hands back each task's value -- or the exception it raised, pickled by
+:class:`fodesign.errors.FodesignError`'s state -- in submission order. With ``workers=1``
+everything runs here, in order (the ``--quick`` report and the tests: a pool costs its start).
+The runtime sweep and the per-update timing are not tasks: they measure wall time and run
+alone, after the pool has stopped.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Task:
+    """One call ``fn(*args, **kwargs)``; ``label`` names it on the progress stream."""
+
+    label: str
+    fn: Callable[..., Any]
+    args: tuple = ()
+    kwargs: dict | None = None
+
+    def __call__(self) -> Any:
+        return self.fn(*self.args, **(self.kwargs or {}))
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What a :class:`Task` gave: ``value``, or the ``error`` it raised (then ``value`` is None)."""
+
+    task: Task
+    value: Any = None
+    error: BaseException | None = None
+
+
+def default_workers() -> int:
+    """One process per core, at most 2 (the report has few long tasks: two to four)."""
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def run_tasks(
+    tasks: Sequence[Task],
+    *,
+    workers: int,
+    done: Callable[[Outcome, int], object] | None = None,
+) -> list[Outcome]:
+    """Run ``tasks`` on ``workers`` processes; ``done(outcome, finished)`` as each one ends.
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+        Submitted in order (put the long ones first: the pool takes them first come).
+    workers : int
+        Processes; 1 runs every task in this process, in order.
+    done : callable, optional
+        Called in this process with each outcome and how many have finished.
+
+    Returns
+    -------
+    list of Outcome
+        In the order of ``tasks``. A task that raised has its exception in ``error``; an
+        exception that is not an ``Exception`` (KeyboardInterrupt) stops the pool and
+        propagates.
+    """
+    outcomes: list[Outcome | None] = [None] * len(tasks)
+    if workers <= 1 or len(tasks) <= 1:
+        for k, task in enumerate(tasks):
+            try:
+                outcomes[k] = Outcome(task, value=task())
+            except Exception as exc:  # noqa: BLE001 -- handed to the caller, which decides
+                outcomes[k] = Outcome(task, error=exc)
+            if done is not None:
+                done(outcomes[k], k + 1)
+        return outcomes  # type: ignore[return-value]
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:
+        pending = {pool.submit(_call, task): k for k, task in enumerate(tasks)}
+        try:
+            finished = 0
+            while pending:
+                ready, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in ready:
+                    k = pending.pop(fut)
+                    exc = fut.exception()
+                    if exc is not None and not isinstance(exc, Exception):
+                        raise exc
+                    outcomes[k] = Outcome(tasks[k], value=None if exc else fut.result(),
+                                          error=exc)  # fmt: skip
+                    finished += 1
+                    if done is not None:
+                        done(outcomes[k], finished)
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+    return outcomes  # type: ignore[return-value]
+
+
+def _call(task: Task) -> Any:
+    return task()
