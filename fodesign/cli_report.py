@@ -99,11 +99,9 @@ def _tune_files(args: argparse.Namespace) -> tuple[dict | None, bool]:
         return None, False
     if args.tuned:
         files = tuned_from(args.tuned, names)
-        _validate_tune_files(files, opts, "--tuned")
         check_tune_files(files, opts, "--tuned")
         return files, False
     files = shipped_files(names)
-    _validate_tune_files(files, opts, None)
     check_tune_files(files, opts)
     return files, True
 
@@ -128,24 +126,6 @@ def _check_fair_scenarios(scenario: str, names: list[str], opts) -> None:
         except FodesignError as exc:
             inner = "" if exc.field in ("base", "scenario") else f"{exc.field}: "
             raise ScenarioError(field, f"{echo(name)}: {inner}{exc.message}") from None
-
-
-def _validate_tune_files(files: dict, opts, field: str | None) -> None:
-    """Each tune file checked by :func:`fodesign.tune.files.check_tune_file` (schema, seeds, slot,
-    gains) before any simulation; ``field`` is ``--tuned``, or ``None`` for a shipped file
-    (then the file names itself)."""
-    from fodesign.compare.fair import display_path, seed_sets
-    from fodesign.tune import scenario_data
-    from fodesign.tune.files import check_tune_file
-
-    _, evaluation = seed_sets(opts)
-    n_state: dict[str, int] = {}
-    for (sc, ctrl), path in files.items():
-        if sc not in n_state:
-            data = scenario_data(sc)
-            n_state[sc] = int(data.get("n_state", len(data["followers"][0]["initial"])))
-        check_tune_file(path, field or display_path(path), scenario=sc, controller=ctrl,
-                        evaluation=evaluation, n_state=n_state[sc])  # fmt: skip
 
 
 def _fair_comparison(args: argparse.Namespace, files: tuple[dict | None, bool],

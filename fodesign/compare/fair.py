@@ -231,16 +231,29 @@ def display_path(path: str | Path) -> str:
 
 
 def check_tune_files(files: dict, opts: FairOptions, field: str | None = None) -> dict:
-    """Every file of ``{(scenario, controller): path}`` read and checked (protocol, formulation
-    hash): ``{(scenario, controller): content}``. A file whose ``formulation_sha256`` no longer
-    matches its scenario and controller is an error naming ``field`` (``--tuned``) or, for a
-    shipped file, the file itself."""
-    from fodesign.errors import ScenarioError
+    """Every file of ``{(scenario, controller): path}`` read once and checked before any
+    simulation: :func:`fodesign.tune.files.check_tune_file` (size, strict JSON, schema, slot,
+    seeds disjoint from ``opts``' evaluation seeds, gains), then the protocol (horizon, step)
+    and the formulation hash. Returns ``{(scenario, controller): content}``. An error names
+    ``field`` (``--tuned``) or, for a shipped file, the file itself."""
+    from fodesign.errors import ScenarioError, echo
+    from fodesign.tune import scenario_data
+    from fodesign.tune.files import check_tune_file
 
+    _, evaluation = seed_sets(opts)
+    n_state: dict[str, int] = {}
     out = {}
     for (sc, ctrl), path in files.items():
         name = field or display_path(path)
-        res = _read_tune_file(path, opts, name)
+        if sc not in n_state:
+            data = scenario_data(sc)
+            n_state[sc] = int(data.get("n_state", len(data["followers"][0]["initial"])))
+        res = check_tune_file(str(path), name, scenario=sc, controller=ctrl,
+                              evaluation=evaluation, n_state=n_state[sc])  # fmt: skip
+        for key, want in (("horizon", opts.horizon), ("step", opts.step)):
+            if res.get(key, want) != want:
+                raise ScenarioError(name, f"expected a file tuned with {key} {want:g}, got "
+                                          f"{res[key]!r} in {echo(str(path))}")  # fmt: skip
         want = formulation_sha256(sc, ctrl)
         got = (res.get("provenance") or {}).get("formulation_sha256")
         if got != want:
@@ -407,27 +420,6 @@ def it2_verdict(tests: list[dict]) -> dict:
     else:
         verdict = "no measurable benefit of the IT2 term"
     return {"verdict": verdict, "detail": detail}
-
-
-def _read_tune_file(path: str | Path, opts: FairOptions, field: str = "--tuned") -> dict:
-    """A tune file to evaluate again; one of another protocol (horizon, step) is refused."""
-    import json
-
-    from fodesign.errors import ScenarioError, echo
-
-    try:
-        res = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ScenarioError(field, f"expected a tune file (JSON), got {echo(str(path))} "
-                                       f"({type(exc).__name__})") from None  # fmt: skip
-    if not isinstance(res, dict) or not {"gains", "tuning_seeds"} <= set(res):
-        raise ScenarioError(field, f"expected a tune file with gains and tuning_seeds, got "
-                                       f"{echo(str(path))}")  # fmt: skip
-    for key, want in (("horizon", opts.horizon), ("step", opts.step)):
-        if res.get(key, want) != want:
-            raise ScenarioError(field, f"expected a file tuned with {key} {want:g}, got "
-                                           f"{res[key]!r} in {echo(str(path))}")  # fmt: skip
-    return res
 
 
 class _Progress:

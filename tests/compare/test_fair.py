@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import distributed
 import pytest
@@ -102,9 +103,13 @@ def test_a_tune_file_tuned_on_an_evaluation_seed_is_refused(client, tmp_path):
                                                                    "symbolic")}}  # fmt: skip
     f = tmp_path / "pid.json"
     f.write_text(json.dumps(bad))
-    with pytest.raises(AssertionError, match="evaluation seed"):
+    from fodesign.errors import ScenarioError
+
+    # refused as input, by the file check, before the comparison's own assertion can fire
+    with pytest.raises(ScenarioError, match="evaluation seeds 1000..1002, got \\[1000\\]") as e:
         fair_comparison(["repaired"], options=TINY, client=client,
                         tuned_files={("repaired", "symbolic"): str(f)})  # fmt: skip
+    assert e.value.field == "--tuned" and "tuned on held-out data" in str(e.value)
 
 
 def test_a_tiny_comparison_fills_every_key_of_the_contract(client, tmp_path):
@@ -170,17 +175,23 @@ def test_tuned_files_of_a_report_are_found_again(tmp_path):
     assert tuned_from(tmp_path / "tuned", ["repaired"]) == found
 
 
+def _horizon_3(doc: dict) -> str:
+    doc["horizon"] = 3.0
+    return json.dumps(doc)
+
+
 @pytest.mark.parametrize(
-    "content, match",
-    [("{not json", "tune file"), ("[1, 2]", "gains and tuning_seeds"),
-     ('{"gains": {}, "tuning_seeds": [0], "horizon": 3.0}', "horizon 10")],
+    "edit, match",
+    [(lambda d: "{not json", "strict JSON"), (lambda d: "[1, 2]", "JSON object"),
+     (_horizon_3, "horizon 10")],
 )  # fmt: skip
-def test_a_bad_or_foreign_tune_file_is_refused_by_name(tmp_path, content, match):
-    from fodesign.compare.fair import _read_tune_file
+def test_a_bad_or_foreign_tune_file_is_refused_by_name(tmp_path, edit, match):
+    from fodesign.compare.fair import FULL, check_tune_files, shipped_files
     from fodesign.errors import ScenarioError
 
+    shipped = shipped_files(["repaired"])[("repaired", "symbolic")]
     f = tmp_path / "x.json"
-    f.write_text(content)
+    f.write_text(edit(json.loads(Path(shipped).read_text())))
     with pytest.raises(ScenarioError, match=match) as err:
-        _read_tune_file(f, QUICK)
-    assert err.value.field == "--tuned"
+        check_tune_files({("repaired", "symbolic"): f}, FULL, "--tuned")
+    assert err.value.field == "--tuned" and "\n" not in str(err.value)
