@@ -33,7 +33,6 @@ import os
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -328,7 +327,7 @@ def final(rep: dict) -> None:
     print(f"  {blowup_line(tr)} (wall {time.perf_counter() - t0:.1f} s, solver {tr.wall_time:.1f})")
     t = tr.t
     # the report's own metrics (full grid, time-weighted RMSE; fodesign.metrics)
-    m = SimpleNamespace(**trajectory_metrics(tr, faults=True, band=BAND, transient=5.0))
+    m = trajectory_metrics(tr, faults=True, band=BAND, transient=5.0)
     w = worst(tr)
     pre = t < FAULT[0]
     first_in = float(t[np.argmax(w <= BAND)]) if (w <= BAND).any() else math.inf
@@ -351,7 +350,7 @@ def final(rep: dict) -> None:
     print(
         f"  observer ||Ytil||: at 0 {oe[0]:.3f}, 1 s {oe[np.argmin(np.abs(t - 1))]:.4f}, "
         f"5 s {oe[np.argmin(np.abs(t - 5))]:.5f}, end {oe[-1]:.2e}; in {BAND} band from "
-        f"{m.observer_convergence:.3f} s"
+        f"{m.observer.convergence:.3f} s"
     )
     obs_hull = np.stack(
         [

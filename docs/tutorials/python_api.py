@@ -48,16 +48,17 @@ print(traj.t.shape, traj.y.shape, traj.controller, "blow-up:", traj.blowup)
 print("containment error at t = 1 s:", traj.containment_error[-1].round(3))
 
 # %% [markdown]
-# **metrics** ([`trajectory_metrics`][fodesign.metrics.trajectory_metrics]): the trajectory
+# **metrics** ([`trajectory_metrics`][fodesign.metrics.run.trajectory_metrics]): the trajectory
 # records whether the run applied the faults (`traj.faults`, from `simulate(faults=...)`);
-# `faults=` overrides it.
+# `faults=` overrides it. The result is a frozen `RunMetrics` (attributes; `as_dict()` is the
+# JSON of `metrics.json`).
 
 # %%
 m = fodesign.trajectory_metrics(traj)
-{k: m[k] for k in ("rmse", "final_error", "max_abs_u", "control_effort")}
+{k: m.as_dict()[k] for k in ("rmse", "final_error", "max_abs_u", "control_effort")}
 
 # %%
-assert m["final_error"] == traj.containment_error[-1].max()
+assert m.final_error == traj.containment_error[-1].max()
 
 # %% [markdown]
 # **plot** ([`fodesign.report.figures`](../reference/api/report.md#plots-of-a-run)): matplotlib

@@ -71,9 +71,9 @@ traj = fodesign.simulate(scenario)
 assert traj.blowup is None
 metrics = fodesign.trajectory_metrics(traj)  # the run's faults, as it recorded them
 for key in ("rmse", "rmse_after_transient", "settling_time", "final_error", "max_abs_u"):
-    print(f"{key:22s} {metrics[key]}")
+    print(f"{key:22s} {getattr(metrics, key)}")
 print("final distance to the hull per follower:", traj.containment_error[-1].round(4))
-assert metrics["final_error"] < 0.05  # the followers end inside the 0.05 band of the hull
+assert metrics.final_error < 0.05  # the followers end inside the 0.05 band of the hull
 
 # %%
 fig = plot_containment_errors([("ring3, proposed", traj, "symbolic")], band=0.05)

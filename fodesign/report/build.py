@@ -422,11 +422,11 @@ def framing(report: Report) -> dict:
         changes = ["not derived from paper: a different problem"]
     run = next((r for r in report.runs if r.spec.scenario is subj and not r.spec.bias
                 and r.spec.controller == "symbolic" and r.spec.faults), None)  # fmt: skip
-    lm = None if run is None or run.metrics is None else run.metrics["leader_motion"]
+    lm = None if run is None or run.metrics is None else run.metrics.leader_motion
     return {"paper_example": paper_example, "changes": changes,
-            "static_hull": None if lm is None else bool(lm["displacement"] < BAND),
-            "leader_speed_max": None if lm is None else lm["speed_max"],
-            "leader_window": None if lm is None else lm["window"]}  # fmt: skip
+            "static_hull": None if lm is None else bool(lm.displacement < BAND),
+            "leader_speed_max": None if lm is None else lm.speed_max,
+            "leader_window": None if lm is None else list(lm.window)}  # fmt: skip
 
 
 def write_report(report: Report, out_dir: str | Path) -> list[Path]:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from fodesign.metrics import trajectory_metrics
+from fodesign.metrics import RunMetrics, trajectory_metrics
 from fodesign.scenario.model import Scenario
 from fodesign.simulation import CONTROLLERS, simulate
 
@@ -50,11 +50,13 @@ class RunSpec:
 
 @dataclass(frozen=True, eq=False)
 class RunResult:
-    """A finished run: the trajectory, its metrics (None after a blow-up) and the record."""
+    """A finished run: the trajectory, its metrics (None after a blow-up) and the record (the
+    run's JSON in ``metrics.json``: ``record["metrics"]`` is ``metrics.as_dict()`` with the
+    report's ``state_range`` and ``beta_final``)."""
 
     spec: RunSpec
     traj: object  # fodesign.simulation.Trajectory
-    metrics: dict | None
+    metrics: RunMetrics | None
     record: dict
 
 
@@ -115,11 +117,11 @@ def execute(
     sc = spec.scenario
     traj = simulate(sc, controller=spec.controller, faults=spec.faults, t_end=spec.t_end,
                     save_every=1, progress=progress)  # fmt: skip
-    metrics = None
+    metrics = measured = None
     if traj.blowup is None:
         metrics = trajectory_metrics(traj, faults=spec.faults, hull_weights=hull_weights)
-        metrics["state_range"] = _state_range(traj)
-        metrics["beta_final"] = None if traj.beta is None else [float(b) for b in traj.beta[-1]]
+        beta = None if traj.beta is None else [float(b) for b in traj.beta[-1]]
+        measured = {**metrics.as_dict(), "state_range": _state_range(traj), "beta_final": beta}
     traj = _thin(traj, max(1, math.ceil(len(traj.t) / max_samples)))
     record = {
         "key": spec.key,
@@ -143,7 +145,7 @@ def execute(
             "message": traj.blowup.message,
         },  # fmt: skip
         "wall_time": float(traj.wall_time),
-        "metrics": metrics,
+        "metrics": measured,
     }
     return RunResult(spec=spec, traj=traj, metrics=metrics, record=record)
 

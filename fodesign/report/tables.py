@@ -14,7 +14,7 @@ from fodesign import metrics as _metrics
 from fodesign.metrics import BAND, TRANSIENT
 from fodesign.report import paper
 
-#: Columns of Table 3 (metric key of fodesign.metrics.trajectory_metrics, header, unit).
+#: Columns of Table 3 (key of RunMetrics.as_dict(), header, unit).
 TABLE3_COLUMNS = (
     ("rmse", "RMSE", ""),
     ("settling_time", "Settling time", "s"),

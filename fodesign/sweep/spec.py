@@ -51,7 +51,7 @@ TOP_KEYS = {
     "name", "description", "base", "t_end", "step", "method", "controller", "faults", "seed",
     "cases", "vary", "grid", "samples", "summary", "history", "engine", "fingerprint",
 }  # fmt: skip
-#: Metrics a summary map may show (keys of :func:`fodesign.metrics.trajectory_metrics`).
+#: Metrics a summary map may show (keys of ``RunMetrics.as_dict()``).
 METRICS = (
     "rmse", "rmse_after_transient", "settling_time", "overshoot_percent", "rejection_onset",
     "rejection_clearance", "observer_convergence", "control_effort", "final_error", "max_abs_u",

@@ -38,7 +38,7 @@ from fodesign.sweep.draw import apply, base_data, case_at
 from fodesign.sweep.spec import Campaign
 from fodesign.sweep.worker import save_every
 
-#: Metrics whose distributions the summary shows (keys of trajectory_metrics).
+#: Metrics whose distributions the summary shows (keys of RunMetrics.as_dict()).
 SHOWN = ("rmse_after_transient", "final_error", "settling_time", "max_abs_u", "control_effort")
 Z95 = 1.959963984540054
 

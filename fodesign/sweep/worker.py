@@ -113,9 +113,10 @@ def run_case(job: dict) -> dict:
         else:
             m = trajectory_metrics(traj, faults=job["faults"], band=job["band"],
                                    transient=job["transient"])  # fmt: skip
-            row.update({k: _float(m[k]) for k in METRICS})
+            measured = m.as_dict()  # the row is the JSON edge
+            row.update({k: _float(measured[k]) for k in METRICS})
             row["status"] = "ok"
-            row["success"] = bool(m["final_error"] <= job["band"])
+            row["success"] = bool(m.final_error <= job["band"])
     except Exception as exc:  # a case that raises is a result, not the end of the campaign
         row.update(status="error", message=f"{type(exc).__name__}: {exc}"[:MAX_MESSAGE])
     row["wall_s"] = time.perf_counter() - t0

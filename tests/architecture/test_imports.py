@@ -56,7 +56,6 @@ MAX_LINES = 500
 #: layer rewrite metrics, tune and fair; the sweep and network modules follow) -- a file may
 #: only shrink here: its entry is its length today.
 LONG_FILES = {
-    "fodesign/metrics.py": 570,  # issue #22: RunMetrics and the report's typed layer
     "fodesign/tune/__init__.py": 787,  # issue #22: typed tune results; the optimiser to a module
     "fodesign/compare/fair.py": 736,  # issue #22: typed fair-comparison results
     "fodesign/sweep/spec.py": 569,  # issue #22: typed campaign jobs and rows

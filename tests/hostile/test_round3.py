@@ -377,9 +377,9 @@ def test_metrics_on_an_empty_or_one_point_window_are_undefined():
     followers = np.stack([0.5 + 0 * t, np.exp(-t), 0 * t], 1)[:, None, :]
     u = np.sin(t)[:, None, None] * np.ones((1, 1, 3))
     m = containment_metrics(t, followers, leaders, band=0.02, transient=5.0, controls=u)
-    assert m["rmse_after_transient"] is None  # [5, 5]: one sample, no time average
-    assert m["max_abs_u_after_transient"] is None and m["chatter_index"]["after_transient"] is None
-    assert m["rmse"] is not None and math.isfinite(m["rmse"])
+    assert m.rmse_after_transient is None  # [5, 5]: one sample, no time average
+    assert m.max_abs_u_after_transient is None and m.chatter_index.after_transient is None
+    assert m.rmse is not None and math.isfinite(m.rmse)
     assert math.isnan(rmse(t, np.exp(-t), after=5.0))
     assert math.isnan(chatter_index(t[:2], u[:2]))
     longer = np.linspace(0.0, 6.0, 601)
@@ -388,7 +388,7 @@ def test_metrics_on_an_empty_or_one_point_window_are_undefined():
     m6 = containment_metrics(longer, lf, ll, band=0.02, transient=5.0)
     # on [5, 6] the distance is exp(-t): its time-weighted RMS, by the exact integral
     exact = math.sqrt((math.exp(-10) - math.exp(-12)) / 2)
-    assert m6["rmse_after_transient"] == pytest.approx(exact, rel=1e-4)
+    assert m6.rmse_after_transient == pytest.approx(exact, rel=1e-4)
 
 
 # ----------------------------------------------------------------------------- 14. resume

@@ -109,13 +109,13 @@ def test_rmse_and_effort_equal_the_exact_integrals_and_ignore_the_stride():
     exact_rmse = math.sqrt((1 - math.exp(-2 * T)) / (2 * T))
     exact_effort = (1 - math.exp(-2 * T)) / 2 + T / 2 + math.sin(2 * T) / 4
     got = {k: containment_metrics(t[::k], F[::k], L[::k], controls=u[::k]) for k in (1, 5, 10)}
-    assert got[1]["rmse"] == pytest.approx(exact_rmse, rel=1e-7)
-    assert got[1]["effort"] == pytest.approx(exact_effort, rel=1e-7)
+    assert got[1].rmse == pytest.approx(exact_rmse, rel=1e-7)
+    assert got[1].effort == pytest.approx(exact_effort, rel=1e-7)
     for k in (5, 10):
         for key in ("rmse", "effort", "max_abs_u", "rmse_after_transient"):
-            assert got[k][key] == pytest.approx(got[1][key], rel=1e-3), (k, key)
+            assert getattr(got[k], key) == pytest.approx(getattr(got[1], key), rel=1e-3), (k, key)
     # a uniform-sample mean would be a different number: the time weighting is what is tested
-    assert got[1]["rmse"] != pytest.approx(math.sqrt(np.mean(np.exp(-t[::400]) ** 2)), rel=1e-3)
+    assert got[1].rmse != pytest.approx(math.sqrt(np.mean(np.exp(-t[::400]) ** 2)), rel=1e-3)
 
 
 def test_windows_follow_the_fault_schedule():
@@ -137,15 +137,15 @@ def test_recovery_and_peak_excursion_with_and_without_the_fault():
     on = containment_metrics(t, F, L, band=0.05, schedule=(10.0, 20.0), faults=True)
     off = containment_metrics(t, F, L, band=0.05, schedule=(10.0, 20.0), faults=False)
     # last exit of 0.2 sin^2(pi s / 10) from 0.05: sin^2 = 1/4 at s = 10 - 10/6
-    assert on["recovery_time"] == pytest.approx(10 - 10 / 6, abs=1e-3)
-    assert on["peak_excursion"] == pytest.approx(0.2, abs=1e-6)
-    assert off["recovery_time"] == 0.0 and off["peak_excursion"] == 0.0
-    assert set(on["settling_band_sensitivity"]) == {"0.02", "0.05", "0.1"}
+    assert on.recovery_time == pytest.approx(10 - 10 / 6, abs=1e-3)
+    assert on.peak_excursion == pytest.approx(0.2, abs=1e-6)
+    assert off.recovery_time == 0.0 and off.peak_excursion == 0.0 and off.fault is None
+    assert on.settling_band_sensitivity.bands == (0.02, 0.05, 0.1)
     # with the bump the whole-record settling is its last exit, and grows as the band shrinks
-    sens = on["settling_band_sensitivity"]
-    assert sens["0.02"] > sens["0.05"] > sens["0.1"] > 10
-    assert on["rmse_windows"]["fault"] > on["rmse_windows"]["post_fault"]
-    assert on["overshoot_percent"] == pytest.approx(100 * 0.2, rel=1e-3)  # e(0) = 1
+    sens = on.settling_band_sensitivity
+    assert sens.at(0.02) > sens.at(0.05) > sens.at(0.1) > 10
+    assert on.rmse_windows.fault > on.rmse_windows.post_fault
+    assert on.overshoot_percent == pytest.approx(100 * 0.2, rel=1e-3)  # e(0) = 1
 
 
 def test_error_overshoot_is_the_largest_re_excursion_after_entry():
@@ -160,11 +160,11 @@ def test_decay_law_is_classified(law):
     t = np.linspace(0.01, 50, 5001)
     e = np.exp(-0.4 * t) if law == "exponential" else 2.0 * t**-0.71
     fit = decay_fit(t, e, (2.0, 50.0))
-    assert fit["law"] == law
+    assert fit.law == law
     if law == "exponential":
-        assert fit["exp_rate"] == pytest.approx(0.4, rel=1e-9)
+        assert fit.exp_rate == pytest.approx(0.4, rel=1e-9)
     else:
-        assert fit["power_exponent"] == pytest.approx(0.71, rel=1e-9)
+        assert fit.power_exponent == pytest.approx(0.71, rel=1e-9)
 
 
 def test_observer_true_error_against_the_hull_point():

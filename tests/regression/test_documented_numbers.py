@@ -49,7 +49,8 @@ def runs():
 
 
 def _snippets(runs) -> dict[str, list[str]]:
-    f, n, k, k20 = (runs[x].metrics for x in ("faults", "no_faults", "k10", "k20"))
+    # the numbers as metrics.json holds them (each run's JSON record)
+    f, n, k, k20 = (runs[x].record["metrics"] for x in ("faults", "no_faults", "k10", "k20"))
     tr = runs["faults"].traj
     t_umax = float(tr.t[np.unravel_index(np.abs(tr.controls).argmax(), tr.controls.shape)[0]])
     sf, sn = f["settling_band_sensitivity"], n["settling_band_sensitivity"]

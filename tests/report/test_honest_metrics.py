@@ -37,11 +37,15 @@ def test_metrics_do_not_move_with_the_plotting_stride(repaired):
     got = [execute(spec, max_samples=n // k) for k in (1, 5, 10)]
     assert [len(r.traj.t) for r in got][0] == n and len(got[2].traj.t) < n // 5
     for r in got[1:]:
-        for key in ("rmse", "max_abs_u", "effort", "settling_time", "observer_convergence"):
-            assert r.metrics[key] == pytest.approx(got[0].metrics[key], rel=1e-3), key
+        for key in ("rmse", "max_abs_u", "effort", "settling_time"):
+            assert getattr(r.metrics, key) == pytest.approx(getattr(got[0].metrics, key),
+                                                            rel=1e-3), key  # fmt: skip
+            assert r.record["metrics"][key] == getattr(r.metrics, key)  # the JSON edge
+        assert r.metrics.observer.convergence == pytest.approx(
+            got[0].metrics.observer.convergence, rel=1e-3)  # fmt: skip
     # the old way (metrics on a save stride) loses the first-step spike of |u|
     strided = fodesign.simulate(repaired, t_end=0.5, save_every=5)
-    assert np.abs(strided.controls).max() < 0.9 * got[0].metrics["max_abs_u"]
+    assert np.abs(strided.controls).max() < 0.9 * got[0].metrics.max_abs_u
 
 
 def test_recovery_and_peak_are_nonzero_with_faults_and_zero_without(repaired):
@@ -51,14 +55,14 @@ def test_recovery_and_peak_are_nonzero_with_faults_and_zero_without(repaired):
                  hull_weights=xi).metrics  # fmt: skip
     off = execute(RunSpec(scenario=sc, controller="symbolic", faults=False, t_end=3.0),
                   hull_weights=xi).metrics  # fmt: skip
-    assert on["fault_window"] == [2.0, 2.5] and off["fault_window"] is None
-    assert on["recovery_time"] > 0 and on["peak_excursion"] > 0.05
-    assert off["recovery_time"] == 0.0 and off["peak_excursion"] == 0.0
+    assert on.fault_window == (2.0, 2.5) and off.fault_window is None
+    assert on.recovery_time > 0 and on.peak_excursion > 0.05
+    assert off.recovery_time == 0.0 and off.peak_excursion == 0.0
     # the same named windows on both runs, and the fault raises the fault window's RMSE
-    assert on["windows"] == off["windows"]
-    assert on["rmse_windows"]["fault"] > off["rmse_windows"]["fault"]
-    assert set(on["settling_band_sensitivity"]) == {"0.02", "0.05", "0.1"}
-    assert on["observer_true_convergence"] is not None and on["observer_error_ratio"] > 1
+    assert on.windows == off.windows
+    assert on.rmse_windows.fault > off.rmse_windows.fault
+    assert set(on.settling_band_sensitivity.as_dict()) == {"0.02", "0.05", "0.1"}
+    assert on.observer.true_convergence is not None and on.observer.error_ratio > 1
 
 
 def test_the_bias_fault_of_section_5_1_is_its_own_run(repaired):

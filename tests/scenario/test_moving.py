@@ -146,5 +146,5 @@ def test_leader_motion_is_unchanged_beside_leader_speed():
     t = np.linspace(0.0, 2.0, 2001)
     v = np.stack([np.stack([t, 0 * t], -1), np.stack([3 * t, 0 * t], -1)], axis=1)
     m = leader_motion(t, v, (0.0, 2.0))
-    assert set(m) == {"window", "speed_max", "displacement"}
-    assert m["speed_max"] == pytest.approx(3.0) and m["displacement"] == pytest.approx(6.0)
+    assert set(m.as_dict()) == {"window", "speed_max", "displacement"} and m.window == (0.0, 2.0)
+    assert m.speed_max == pytest.approx(3.0) and m.displacement == pytest.approx(6.0)

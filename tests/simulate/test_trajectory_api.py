@@ -13,9 +13,9 @@ from fodesign import metrics as fm
 from fodesign.errors import ScenarioError
 
 
-def _same(a: dict, b: dict) -> bool:
+def _same(a, b) -> bool:
     """Equal metrics (NaN equal to NaN: an undefined metric is undefined in both)."""
-    return json.dumps(a, sort_keys=True, default=str) == json.dumps(b, sort_keys=True, default=str)
+    return json.dumps(a.as_dict(), default=str) == json.dumps(b.as_dict(), default=str)
 
 
 @pytest.fixture(scope="module")
@@ -26,13 +26,13 @@ def runs():
 
 def test_trajectory_metrics_reads_the_faults_the_run_recorded(runs, monkeypatch):
     seen = []
-    real = fm.containment_metrics
+    real = fm.run.containment_metrics
 
     def spy(*args, **kw):
         seen.append(kw["faults"])
         return real(*args, **kw)
 
-    monkeypatch.setattr(fm, "containment_metrics", spy)
+    monkeypatch.setattr(fm.run, "containment_metrics", spy)  # where trajectory_metrics looks
     for f, traj in runs.items():
         assert traj.faults is f
         assert _same(fm.trajectory_metrics(traj), fm.trajectory_metrics(traj, faults=f))
@@ -46,8 +46,7 @@ def test_trajectory_metrics_without_a_record_asks_for_faults(runs):
     assert old.faults is None
     with pytest.raises(ScenarioError, match="^faults: expected True or False"):
         fm.trajectory_metrics(old)
-    assert fm.trajectory_metrics(old, faults=True)["rmse"] == fm.trajectory_metrics(
-        runs[True])["rmse"]  # fmt: skip
+    assert fm.trajectory_metrics(old, faults=True).rmse == fm.trajectory_metrics(runs[True]).rmse
 
 
 def test_metadata_is_an_attribute_and_still_callable(runs, tmp_path):

@@ -99,5 +99,5 @@ def test_run_variants_sets_per_axis_pid_gains(tmp_path):
     from fodesign.metrics import trajectory_metrics
 
     m = trajectory_metrics(tr, faults=True)
-    assert tuned["rmse"] == pytest.approx(m["rmse"], rel=1e-12)
+    assert tuned["rmse"] == pytest.approx(m.rmse, rel=1e-12)
     assert np.isfinite(tuned["rmse"])

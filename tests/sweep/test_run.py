@@ -66,7 +66,7 @@ def test_a_case_file_reproduces_its_row(tiny, tmp_path, client2):
     for case in (0, 3):
         sc = fodesign.load_scenario(tmp_path / "w" / "cases" / f"case-{case:06d}.yaml")
         traj = fodesign.simulate(sc, t_end=0.2, step=0.002, method="pece", history="soe")
-        m = trajectory_metrics(traj, faults=True)
+        m = trajectory_metrics(traj, faults=True).as_dict()  # the row's JSON
         row = df.iloc[case]
         for key in METRICS:
             want = math.nan if m[key] is None else m[key]

@@ -129,12 +129,13 @@ def _closed_loop(report, sc) -> list:
            f"dwell {num(dwell)} s = {rec['dwell_steps']} steps): containment error "
            "max_i dist(s_i, Co{v_k})" + (f"; {more} more intervals not listed" if more > 0
                                         else ""),)  # fmt: skip
-    m = run.metrics or {}
+    m = run.metrics
     return [Table((("interval (s)",), ("active mode",), ("max error",), ("error at end",)),
                   tuple(rows), frozenset({2, 3}), cap),
             Paragraph((f"Over the run (t ≤ {num(float(traj.t[-1]))} s): final error "
-                       f"{num(m.get('final_error'))}, RMSE {num(m.get('rmse'))}, max |u| "
-                       f"{num(m.get('max_abs_u'))}.",), note=True)]  # fmt: skip
+                       f"{num(None if m is None else m.final_error)}, RMSE "
+                       f"{num(None if m is None else m.rmse)}, max |u| "
+                       f"{num(None if m is None else m.max_abs_u)}.",), note=True)]  # fmt: skip
 
 
 @SECTIONS.decorator("switching", display="Switching topology")
