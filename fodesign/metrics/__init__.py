@@ -14,8 +14,8 @@ frozen values) and ``run`` (the metrics of a record and of a run).
 
 from __future__ import annotations
 
-from fodesign.metrics.hull import MAX_EXACT_LEADERS, hull_distance
-from fodesign.metrics.integrals import RmseStream, control_effort, itae, rmse
+from fodesign.metrics.hull import MAX_EXACT_LEADERS, hull_distance, hull_distances
+from fodesign.metrics.integrals import RmseStream, control_effort, itae, rmse, rmse_of_squares
 from fodesign.metrics.leaders import leader_motion, leader_speed
 from fodesign.metrics.observer import (
     LAW_R2,
@@ -82,6 +82,7 @@ __all__ = [
     "error_overshoot",
     "fault_window",
     "hull_distance",
+    "hull_distances",
     "itae",
     "leader_motion",
     "leader_speed",
@@ -92,6 +93,7 @@ __all__ = [
     "recovery_time",
     "rejection_time",
     "rmse",
+    "rmse_of_squares",
     "settling_time",
     "trajectory_metrics",
 ]

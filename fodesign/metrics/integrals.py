@@ -20,11 +20,20 @@ def rmse(
     """
     t = np.asarray(t, dtype=float)
     e = np.asarray(err, dtype=float).reshape(len(t), -1)
+    return rmse_of_squares(t, np.mean(e**2, axis=1), after=after, until=until)
+
+
+def rmse_of_squares(
+    t: np.ndarray, sq: np.ndarray, *, after: float = 0.0, until: float | None = None
+) -> float:
+    """:func:`rmse` from the per-sample mean squares ``sq = mean_j err_j(t)^2`` (shape (T,)),
+    so that the windows of one record share a single pass over it."""
+    t = np.asarray(t, dtype=float)
     stop = float(t[-1]) if until is None else until
     mask = (t >= after) & (t <= stop)
     if not mask.any():
         raise ValueError(f"after: expected a time <= {t[-1]:g}, got {after:g}")
-    tt, sq = t[mask], np.mean(e[mask] ** 2, axis=1)
+    tt, sq = t[mask], np.asarray(sq, dtype=float)[mask]
     if tt.size == 1 or tt[-1] <= tt[0]:
         return math.nan
     return float(np.sqrt(np.trapezoid(sq, tt) / (tt[-1] - tt[0])))

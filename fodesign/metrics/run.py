@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from fodesign.metrics.hull import hull_distance
-from fodesign.metrics.integrals import control_effort, itae, rmse
+from fodesign.metrics.hull import hull_distances
+from fodesign.metrics.integrals import control_effort, itae, rmse_of_squares
 from fodesign.metrics.leaders import leader_motion
 from fodesign.metrics.observer import observer_metrics
 from fodesign.metrics.results import (
@@ -44,6 +44,7 @@ def containment_metrics(
     schedule: tuple[float, float] | None = None,
     faults: bool = False,
     controls: np.ndarray | None = None,
+    distances: np.ndarray | None = None,
 ) -> ContainmentMetrics:
     """The containment metrics of one record on its full grid.
 
@@ -56,6 +57,8 @@ def containment_metrics(
     faults : whether the faults acted on this run; ``recovery_time`` and ``peak_excursion``
         are 0 without them (nothing to recover from).
     controls : (T, Q, n) inputs u_i of (9) for ``max_abs_u`` and ``effort``.
+    distances : (T, Q) ``dist(s_i, Co{v_k})`` when already known (a trajectory's
+        ``containment_error``), so it is not computed twice; by default from the states.
 
     Returns
     -------
@@ -63,8 +66,13 @@ def containment_metrics(
         ``as_dict()`` is the JSON of ``metrics.json``.
     """
     t = np.asarray(t, dtype=float)
-    d = np.stack([hull_distance(followers[:, i], leaders) for i in range(followers.shape[1])], 1)
+    d = hull_distances(followers, leaders) if distances is None else np.asarray(distances)
     worst = d.max(axis=1)
+    sq = np.mean(d**2, axis=1)  # the RMSE's integrand, shared by its windows
+
+    def rms(after: float = 0.0, until: float | None = None) -> float | None:
+        return _defined(rmse_of_squares(t, sq, after=after, until=until))
+
     wins = named_windows(float(t[-1]), schedule, transient=transient)
     onset = schedule[0] if (faults and schedule is not None and schedule[0] < t[-1]) else None
     u = np.zeros((len(t), 0)) if controls is None else np.asarray(controls, dtype=float)
@@ -89,14 +97,11 @@ def containment_metrics(
     tail = float(t[-1] - TAIL * (t[-1] - t[0]))
     motion = (min(transient, float(t[-1]) / 2), float(t[-1]))  # the leaders after the transient
     return ContainmentMetrics(
-        rmse=_defined(rmse(t, d)),
+        rmse=rms(),
         rmse_windows=PerWindow(
-            **{
-                k: None if w is None else _defined(rmse(t, d, after=w[0], until=w[1]))
-                for k, w in wins.items()
-            }
+            **{k: None if w is None else rms(w[0], w[1]) for k, w in wins.items()}
         ),
-        rmse_after_transient=_defined(rmse(t, d, after=after)) if late else None,
+        rmse_after_transient=rms(after) if late else None,
         itae=itae(t, worst),
         windows=PerWindow(**wins),
         transient=transient,
@@ -169,9 +174,11 @@ def trajectory_metrics(
                                 "record whether it ran with faults), got None")  # fmt: skip
     t = traj.t
     schedule = fault_window(traj.scenario) if traj.scenario is not None else None
+    d = traj.containment_error  # computed once, shared with the trajectory's other readers
     m = containment_metrics(t, traj.followers, traj.leaders, band=band, transient=transient,
-                            schedule=schedule, faults=faults, controls=traj.controls)  # fmt: skip
-    worst = traj.containment_error.max(axis=1)
+                            schedule=schedule, faults=faults, controls=traj.controls,
+                            distances=d)  # fmt: skip
+    worst = d.max(axis=1)
     onset = clear = None
     if m.fault is not None:
         a, b = m.fault.window

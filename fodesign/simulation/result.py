@@ -348,9 +348,9 @@ def containment_rows(layout: Layout, Y: np.ndarray) -> np.ndarray:
     """``dist(s_i, Co{v_k})`` (eqs. (11)-(12)) of raw solver rows ``Y`` (T, layout.size):
     shape (T, Q). What :attr:`Trajectory.containment_error` computes on the kept rows, for
     ``simulate(observe=...)`` on every step."""
-    from fodesign.metrics import hull_distance
+    from fodesign.metrics import hull_distances
 
     lay = layout
     fol = Y[:, : lay.leader_offset].reshape(-1, lay.n_followers, lay.n_state)
     lead = Y[:, lay.leader_offset : lay.observer_offset].reshape(-1, lay.n_leaders, lay.n_state)
-    return np.stack([hull_distance(fol[:, i, :], lead) for i in range(lay.n_followers)], axis=1)
+    return hull_distances(fol, lead)  # one face set-up per sample for all followers
