@@ -34,10 +34,6 @@ class PerWindow(Generic[T]):
     fault: T | None
     post_fault: T | None
 
-    @classmethod
-    def from_mapping(cls, values: dict) -> PerWindow:
-        return cls(**{k: values[k] for k in WINDOWS})
-
     def items(self) -> tuple[tuple[str, T | None], ...]:
         return tuple((k, getattr(self, k)) for k in WINDOWS)
 
