@@ -48,7 +48,8 @@ def test_report_runs_on_two_processes_equal_the_serial_ones():
     assert [r.spec.key for r in a] == [r.spec.key for r in b] and len(a) == 7
     for ra, rb in zip(a, b, strict=True):
         # the same arithmetic in another process: bit-equal (NaN where undefined, in both)
-        assert json.dumps(ra.metrics, sort_keys=True) == json.dumps(rb.metrics, sort_keys=True)
+        ma, mb = (r.record["metrics"] for r in (ra, rb))
+        assert json.dumps(ma, sort_keys=True) == json.dumps(mb, sort_keys=True)
         assert (ra.traj.y == rb.traj.y).all()
     for order in ("fractional", "integer"):
         assert (
