@@ -353,7 +353,7 @@ def linear(sc: Scenario, inp: ClaimInputs) -> Outcome:
     fit, q = sw.fit, sw.followers
     ev = (
         f"solver wall time of {sw.base} copies, Q = {q[0]}..{q[-1]} followers "
-        f"({len(q)} sizes), {sw.t_end:g} s horizon, history {sw.history}: "
+        f"({len(q)} sizes), {sw.t_end:g} s horizon, history {sw.history}, {sw.engine} loop: "
         f"{fit.slope * 1e3:.3g} ms per follower + "
         f"{fit.intercept:.3g} s, R^2 = {fit.r2:.4f}, log-log exponent "
         f"{fit.exponent:.2f} (rule: R^2 >= {MIN_R2}, exponent <= {SUPERLINEAR})"

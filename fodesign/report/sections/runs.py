@@ -18,6 +18,9 @@ from fodesign.report.fmt import num, seconds
 from fodesign.report.sections.registry import SECTIONS
 from fodesign.report.tables import TABLE3_COLUMNS
 
+#: The solver's time loop of the runtime sweep (RuntimeScaling.engine), as the report says it.
+_LOOPS = {"c": "compiled C time loop", "python": "Python time loop"}
+
 
 def _figures(report, section: str) -> tuple:
     return tuple(f for sec, f in report.figures if sec == section)
@@ -193,12 +196,14 @@ def runtime(report) -> Section:
         Paragraph(rich("Runtime sweep on synthetic copies of ", code(sw.base),
                        f" (random topology, seed {sw.seed}), {num(sw.t_end)} s horizon "
                        f"({sw.horizon_rule}), h = {num(sw.step)} s, short-memory history "
-                       f"{sw.history}: linear fit {num(fit.slope * 1e3)} ms per "
+                       f"{sw.history}, the {_LOOPS.get(sw.engine, sw.engine)} at every size: "
+                       f"linear fit {num(fit.slope * 1e3)} ms per "
                        f"follower + {num(fit.intercept)} s, R² = {fit.r2:.4f}, log-log "
                        f"exponent {num(fit.exponent)}.")),
         Paragraph((_quality_text(sw),)),
         Table((("followers Q",), ("agents",), ("solver wall time",),
-               ("model build + post-processing",), ("completed",), (_rmse_header(sw),),
+               ("model build, loop compile + post-processing",), ("completed",),
+               (_rmse_header(sw),),
                ("grid samples",)), rows, frozenset({0, 1, 2, 3, 5, 6})),
         Paragraph((f"Time per controller update: {pu.how}.",)),
         Table((("follower",), ("time per call",)),
