@@ -85,8 +85,8 @@ def setup_share(camp, n: int = 5) -> tuple[float, float, float]:
     val, build, case = [], [], []
     for job in jobs(camp, list(range(n))):
         t0 = time.perf_counter()
-        sc = scenario_from_data(apply(copy.deepcopy(parsed_base(job["base_text"])),
-                                      job["assignments"]))  # fmt: skip
+        sc = scenario_from_data(apply(copy.deepcopy(parsed_base(job.options.base_text)),
+                                      job.assignments))  # fmt: skip
         t1 = time.perf_counter()
         fodesign.simulate(sc, t_end=camp.step, step=camp.step)
         t2 = time.perf_counter()

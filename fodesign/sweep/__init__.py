@@ -12,6 +12,7 @@ dotted scenario paths; each case (:mod:`~fodesign.sweep.draw`) takes its numbers
     rows = fodesign.sweep.run_variants(camp, [{"controller.sign_k": k} for k in (10, 20)])
 """
 
+from fodesign.sweep.job import CaseJob, RunOptions
 from fodesign.sweep.runner import (
     close_client,
     dask_client,
@@ -27,6 +28,6 @@ __all__ = [
     "close_client",
     "scheduler_client",
     "dask_client",
-    "Campaign", "campaign_from_data", "jobs", "list_campaigns", "load_campaign", "run",
-    "run_case", "run_variants",
+    "Campaign", "CaseJob", "RunOptions", "campaign_from_data", "jobs", "list_campaigns",
+    "load_campaign", "run", "run_case", "run_variants",
 ]  # fmt: skip

@@ -9,10 +9,7 @@ on another worker. Rerunning on the same folder computes only the cases without 
 
 from __future__ import annotations
 
-import contextlib
-import os
-import signal
-import threading
+import dataclasses
 import time
 import uuid
 from collections.abc import Callable, Mapping, Sequence
@@ -23,32 +20,23 @@ import yaml
 
 from fodesign.atomic import check_output_dir, is_user_input, write_json, write_text
 from fodesign.errors import OutputPathError, ScenarioError, echo
-from fodesign.metrics import BAND, TRANSIENT
 from fodesign.options import integer, positive
 from fodesign.progress import ProgressPrinter
-from fodesign.sweep.draw import base_data, case_at, table_columns
+
+# the cluster's and the jobs' public names are also importable from here (as before the split)
+from fodesign.sweep.cluster import CONNECT_TIMEOUT as CONNECT_TIMEOUT
+from fodesign.sweep.cluster import WORKER_TIMEOUT, check_workers, close_client, dask_client
+from fodesign.sweep.cluster import WORKERS_PER_CORE as WORKERS_PER_CORE
+from fodesign.sweep.cluster import cores as cores
+from fodesign.sweep.cluster import scheduler_client as scheduler_client
+from fodesign.sweep.draw import base_data, table_columns
+from fodesign.sweep.job import CaseJob, jobs
 from fodesign.sweep.spec import Campaign, expand_path, load_campaign
 from fodesign.sweep.store import CaseStore, frame
-from fodesign.sweep.worker import failed_row, run_case, scenario_sha256
+from fodesign.sweep.worker import failed_row, run_case, scenario_sha256, variant_data
 from fodesign.versions import PACKAGES, package_versions
 
 SWEEP_PACKAGES = (*PACKAGES, "dask", "distributed", "pyarrow", "pandas")
-
-
-def jobs(campaign: Campaign, indices: list[int]) -> list[dict]:
-    """The task payload of each case (what :func:`~fodesign.sweep.worker.run_case` takes)."""
-    base = base_data(campaign)
-    opts = {"base_text": campaign.base_text, "t_end": campaign.t_end, "step": campaign.step,
-            "method": campaign.method, "controller": campaign.controller,
-            "faults": campaign.faults, "band": BAND, "transient": TRANSIENT,
-            "seed": campaign.seed, "samples": campaign.samples, "history": campaign.history,
-            "engine": campaign.engine}  # fmt: skip
-    out = []
-    for i in indices:
-        c = case_at(campaign, i, base=base)
-        out.append({**opts, "index": c.index, "draw": c.draw, "parameters": c.parameters,
-                    "assignments": [(list(k), v) for k, v in c.assignments]})  # fmt: skip
-    return out
 
 
 def _bar(bar: str, done: int, total: int, counts: dict, t0: float) -> str:
@@ -81,156 +69,6 @@ class _Progress:
         frac = self.done / self.total if self.total else 1.0
         text = _bar(self.printer.bar(frac), self.done, self.total, self.counts, self.t0)
         self.printer.show(frac, text, text.strip())
-
-
-#: Seconds to open a TCP connection to ``--scheduler`` and to receive its Dask handshake.
-CONNECT_TIMEOUT = 5.0
-#: Seconds to wait for the first worker of ``--scheduler`` (``--worker-timeout``).
-WORKER_TIMEOUT = 60.0
-#: LocalCluster workers per core at most: each is a process with its own sockets and memory.
-WORKERS_PER_CORE = 4
-
-
-def cores() -> int:
-    """Cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0)) or 1
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
-def check_workers(workers: object, scheduler: str | None = None) -> int | None:
-    """``--workers``: an integer >= 1 and, for a LocalCluster, at most 4 x cores (None: cores)."""
-    if workers is None:
-        return None
-    if scheduler is not None:
-        return integer(workers, "--workers", lo=1)
-    cap = WORKERS_PER_CORE * cores()
-    n = integer(workers, "--workers", lo=1)
-    if n > cap:
-        msg = f"expected at most {cap} LocalCluster workers ({WORKERS_PER_CORE} x {cores()} cores)"
-        raise ScenarioError("--workers", f"{msg}, got {n}")
-    return n
-
-
-def _dask_handshake(host: str, port: int, address: str) -> None:
-    """Refuse, within :data:`CONNECT_TIMEOUT`, an address that is not a Dask scheduler.
-
-    A scheduler sends its handshake (msgpack with ``pickle-protocol``) as soon as a connection
-    opens; distributed's own client waits forever on a service that never answers (an HTTP
-    server), its ``timeout`` covering only the TCP connection.
-    """
-    import socket
-
-    def refuse(got: str) -> ScenarioError:
-        msg = f"expected a Dask scheduler address such as tcp://host:8786, got {echo(address)}"
-        return ScenarioError("--scheduler", f"{msg} ({got})")
-
-    deadline = time.monotonic() + CONNECT_TIMEOUT
-    try:
-        sock = socket.create_connection((host, port), timeout=CONNECT_TIMEOUT)
-    except TimeoutError:
-        raise refuse(f"no connection within {CONNECT_TIMEOUT:g} s") from None
-    except OSError as exc:
-        raise refuse(exc.strerror or type(exc).__name__) from None
-    seen = b""
-    with sock:
-        while b"pickle-protocol" not in seen and len(seen) < 4096:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise refuse(f"a service that sent no Dask handshake within "
-                             f"{CONNECT_TIMEOUT:g} s")  # fmt: skip
-            sock.settimeout(left)
-            try:
-                chunk = sock.recv(1024)
-            except TimeoutError:
-                continue
-            except OSError as exc:
-                raise refuse(exc.strerror or type(exc).__name__) from None
-            if not chunk:
-                raise refuse("a service that closed the connection without a Dask handshake")
-            seen += chunk
-    if b"pickle-protocol" not in seen:
-        raise refuse("a service that answered something other than a Dask handshake")
-
-
-def _connect(scheduler: str, worker_timeout: float):
-    """A Client on ``scheduler`` with at least one worker, or exit 2 naming ``--scheduler``."""
-    from distributed import Client
-    from distributed.comm.addressing import parse_address, parse_host_port
-
-    if not isinstance(scheduler, str) or not scheduler.strip():
-        raise ScenarioError("--scheduler", f"expected an address such as tcp://host:8786, got "
-                                           f"{echo(scheduler)}")  # fmt: skip
-    try:
-        scheme, loc = parse_address(scheduler.strip())
-        if scheme == "tcp":
-            host, port = parse_host_port(loc, default_port=8786)
-    except (ValueError, TypeError) as exc:
-        raise ScenarioError("--scheduler", f"expected an address such as tcp://host:8786, got "
-                                           f"{echo(scheduler)} ({exc})") from None  # fmt: skip
-    if scheme not in ("tcp", "inproc"):
-        why = {"tls": "tls:// needs the certificates of a Dask security configuration, which "
-                      "fodesign does not take", "ucx": "ucx:// needs UCX, which fodesign does "
-                      "not set up"}.get(scheme, f"{scheme}:// is not supported")  # fmt: skip
-        raise ScenarioError("--scheduler", f"expected a tcp:// address, got {echo(scheduler)} "
-                                           f"({why})")  # fmt: skip
-    if scheme == "tcp":
-        _dask_handshake(host, port, scheduler)
-    try:
-        client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT:g}s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        msg = f"expected a reachable Dask scheduler address, got {echo(scheduler)} ({exc})"
-        raise ScenarioError("--scheduler", msg) from None
-    try:
-        client.wait_for_workers(1, timeout=worker_timeout)
-    except (TimeoutError, OSError):
-        close_client(client)
-        msg = f"expected a scheduler with at least one worker, got none at {echo(scheduler)}"
-        raise ScenarioError("--scheduler", f"{msg} within {worker_timeout:g} s "
-                                           "(--worker-timeout)") from None  # fmt: skip
-    except BaseException:
-        close_client(client)
-        raise
-    return client
-
-
-def scheduler_client(scheduler: str | None, worker_timeout: float = WORKER_TIMEOUT):
-    """A Client on ``--scheduler`` with a worker, or None without one (then the work makes
-    its own LocalCluster): for the commands that hand a client on (tune, report), so every
-    ``--scheduler`` has the connect timeout and ``--worker-timeout`` (exit 2 naming them)."""
-    positive(worker_timeout, "--worker-timeout")
-    return None if scheduler is None else _connect(scheduler, worker_timeout)
-
-
-def dask_client(scheduler: str | None, workers: int | None, *,
-            worker_timeout: float = WORKER_TIMEOUT):  # fmt: skip
-    """``(client, owned)``: a Client on ``scheduler``, or on a new LocalCluster we own (the
-    campaign engine's one way to a Dask cluster, used by the tuner and the fair comparison)."""
-    from distributed import Client, LocalCluster
-
-    if scheduler is not None:
-        return _connect(scheduler, worker_timeout), True
-    n = check_workers(workers) or cores()
-    with _sigint_ignored():
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=40)  # fmt: skip
-    return Client(cluster), True
-
-
-@contextlib.contextmanager
-def _sigint_ignored():
-    """Spawn worker processes with SIGINT ignored (an ignored signal survives exec, and Python
-    then installs no KeyboardInterrupt handler): Ctrl-C on the terminal's process group stops
-    the main process, which closes the cluster, instead of a traceback from every worker."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, old)
 
 
 #: What a sweep writes into --out: checked before any case runs (a folder named
@@ -287,23 +125,22 @@ def _blank(node: object, numeric: bool = False) -> object:
     return node
 
 
-def plan_engines(camp: Campaign, payloads: list[dict], others: Sequence[dict] = ()) -> None:
-    """Under ``engine: auto``, run a case on the compiled loop only when another case of the
-    same request shares its structure (so the compile is paid once for several cases), else on
-    the Python loop: a case whose structure is its own (e.g. a drawn bias that is an
-    expression) would spend longer compiling than simulating. A function of the request, not
-    of the workers, so the table does not depend on their number or order; ``others`` (the
-    request's cases already computed, on a resume) count too."""
+def plan_engines(camp: Campaign, payloads: list[CaseJob],
+                 others: Sequence[CaseJob] = ()) -> list[CaseJob]:  # fmt: skip
+    """``payloads`` with the loop each case runs: under ``engine: auto``, the compiled loop
+    only when another case of the same request shares its structure (so the compile is paid
+    once for several cases), else the Python loop: a case whose structure is its own (e.g. a
+    drawn bias that is an expression) would spend longer compiling than simulating. A function
+    of the request, not of the workers, so the table does not depend on their number or order;
+    ``others`` (the request's cases already computed, on a resume) count too."""
     if camp.engine != "auto":
-        return
-    from fodesign.sweep.worker import variant_data
-
+        return list(payloads)
     sigs = [scenario_sha256(_blank(variant_data(j))) for j in payloads]
     count: dict[str, int] = {}
     for sg in [*sigs, *(scenario_sha256(_blank(variant_data(j))) for j in others)]:
         count[sg] = count.get(sg, 0) + 1
-    for job, sg in zip(payloads, sigs, strict=True):
-        job["engine"] = "auto" if count[sg] > 1 else "python"
+    return [dataclasses.replace(job, engine="auto" if count[sg] > 1 else "python")
+            for job, sg in zip(payloads, sigs, strict=True)]  # fmt: skip
 
 
 def _write_meta(out: Path, campaign: Campaign, info: dict) -> None:
@@ -397,7 +234,7 @@ def run(
     return df
 
 
-def _gather(client, payloads: list[dict], keys: list[str],
+def _gather(client, payloads: list[CaseJob], keys: list[str],
             on_row: Callable[[dict, bool], None]) -> None:  # fmt: skip
     """Submit one task per payload; ``on_row(row, computed)`` as each returns (in any order).
 
@@ -431,8 +268,7 @@ def _compute(client, camp: Campaign, todo: list[int], rows: dict, store, info: d
         bar.update(row)
 
     keys = [f"fodesign-sweep-{camp.fingerprint[:12]}-{i}" for i in todo]
-    payloads = jobs(camp, todo)
-    plan_engines(camp, payloads, jobs(camp, sorted(rows)))
+    payloads = plan_engines(camp, jobs(camp, todo), jobs(camp, sorted(rows)))
     _gather(client, payloads, keys, on_row)
 
 
@@ -477,17 +313,13 @@ def run_variants(
         sets, params = [], {"variant": k}
         for path, value in variant.items():
             leaves = expand_path(base, str(path), f"variants[{k}].{path}")
-            sets += [(list(leaf), value) for leaf in leaves]
+            sets += [(tuple(leaf), value) for leaf in leaves]
             table_columns(str(path), value, None, params)
-        for job in case_jobs:
-            payloads.append(
-                {
-                    **job,
-                    "assignments": job["assignments"] + sets,
-                    "parameters": {**params, **job["parameters"], **params},
-                }
-            )
-    plan_engines(camp, payloads)
+        for job in case_jobs:  # the variant's columns first, its values winning
+            columns = {**params, **job.columns, **params}
+            payloads.append(dataclasses.replace(job, assignments=job.assignments + tuple(sets),
+                                                parameters=tuple(columns.items())))  # fmt: skip
+    payloads = plan_engines(camp, payloads)
     rows: list[dict] = []
     bar = _Progress(len(payloads), progress)
     token = uuid.uuid4().hex[:12]
@@ -502,17 +334,6 @@ def run_variants(
         if owned:
             close_client(client)
     return frame(rows)
-
-
-def close_client(client) -> None:
-    """Close ``client`` and the LocalCluster it owns, ignoring a cluster already going down."""
-    cluster = getattr(client, "cluster", None)
-    try:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    except Exception:  # noqa: S110 - closing a cluster that is going down anyway
-        pass
 
 
 def engine_summary(df: pd.DataFrame, camp: Campaign) -> dict:

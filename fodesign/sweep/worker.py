@@ -20,7 +20,7 @@ import time
 
 from fodesign.metrics import trajectory_metrics
 from fodesign.sweep.draw import apply, parsed_base
-from fodesign.sweep.spec import METRICS
+from fodesign.sweep.job import CaseJob, case_row
 
 #: Statuses of a case: completed, stopped by a blow-up (a result), or raised (with a message).
 STATUSES = ("ok", "blowup", "error")
@@ -41,42 +41,30 @@ def scenario_sha256(data: object) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def variant_data(job: dict) -> dict:
+def variant_data(job: CaseJob) -> dict:
     """The case's scenario data: the (cached) base with the case's values set."""
-    return apply(parsed_base(job["base_text"]), job["assignments"])
+    return apply(parsed_base(job.options.base_text), job.assignments)
 
 
-def _row(job: dict) -> dict:
-    row = {"case": job["index"], "draw": job["draw"], "seed": job["seed"],
-           **job["parameters"], "status": "error", "message": "", "success": False,
-           "blowup_time": math.nan, "blowup_agent": "", "blowup_variable": "",
-           "t_last": math.nan, **{m: math.nan for m in METRICS},
-           "wall_s": math.nan, "solver_s": math.nan, "scenario_sha256": "",
-           "engine": "", "engine_key": "", "engine_compiled": False,
-           "model_built": False}  # fmt: skip
-    return row
-
-
-def failed_row(job: dict, exc: BaseException) -> dict:
+def failed_row(job: CaseJob, exc: BaseException) -> dict:
     """The ``status: error`` row of a task that failed outside :func:`run_case`."""
-    row = _row(job)
-    row["message"] = f"not saved, rerun to retry: {type(exc).__name__}: {exc}"[:MAX_MESSAGE]
-    return row
+    message = f"not saved, rerun to retry: {type(exc).__name__}: {exc}"[:MAX_MESSAGE]
+    return case_row(job, message=message)
 
 
-def run_case(job: dict) -> dict:
+def run_case(job: CaseJob) -> dict:
     """Run one case and return its row (never raises for a bad case: ``status`` says).
 
-    ``job`` holds the case (``index``, ``draw``, ``seed``, ``parameters``, ``assignments``),
-    the base scenario text and the run options (``t_end``, ``step``, ``method``,
-    ``controller``, ``faults``, ``band``, ``transient``, ``samples``: at most this many saved
-    samples, on which the controls are recomputed and the metrics taken). A blow-up is a result
-    (``status: blowup`` with time, agent and variable); an exception is ``status: error``
-    with its message. ``success`` is a completed run whose final containment error
-    ``max_i dist(s_i, Co{v_k})`` (eqs. (11)-(12)) is within the settling band.
+    ``job`` holds the case and the campaign's run options (:class:`~fodesign.sweep.job.CaseJob`;
+    ``options.samples``: at most this many saved samples, on which the controls are recomputed
+    and the metrics taken). A blow-up is a result (``status: blowup`` with time, agent and
+    variable); an exception is ``status: error`` with its message. ``success`` is a completed
+    run whose final containment error ``max_i dist(s_i, Co{v_k})`` (eqs. (11)-(12)) is within
+    the settling band. The row is :func:`~fodesign.sweep.job.case_row`'s.
     """
     t0 = time.perf_counter()
-    row = _row(job)
+    opts = job.options
+    got: dict = {}  # the row's columns known so far (an exception keeps them)
     try:
         import fodesign
         from fodesign.fde import compiled_loop
@@ -87,47 +75,39 @@ def run_case(job: dict) -> dict:
                                                      STENCIL_CACHE_BYTES)  # fmt: skip
 
         data = variant_data(job)
-        row["scenario_sha256"] = scenario_sha256(data)
+        got["scenario_sha256"] = scenario_sha256(data)
         scenario = scenario_from_data(data)
-        every = save_every(job["t_end"], job["step"], job["samples"])
+        every = save_every(opts.t_end, opts.step, opts.samples)
         built = BUILD_STATS["built"]
         try:
-            traj = fodesign.simulate(scenario, controller=job["controller"],
-                                     faults=job["faults"], t_end=job["t_end"], step=job["step"],
-                                     method=job["method"], save_every=every,
-                                     history=job.get("history", "fft"),
-                                     engine=job.get("engine", "python"))  # fmt: skip
+            traj = fodesign.simulate(scenario, controller=opts.controller, faults=opts.faults,
+                                     t_end=opts.t_end, step=opts.step, method=opts.method,
+                                     save_every=every, history=opts.history,
+                                     engine=job.engine)  # fmt: skip
         finally:  # only a campaign's cases share stencils (an in-process client, a test)
             compiled_loop.STENCIL_CACHE_BYTES = before
         stats = traj.options.get("solver_stats", {})
-        row.update(engine=str(stats.get("engine", "")), engine_key=str(stats.get("engine_key", "")),
+        got.update(engine=str(stats.get("engine", "")), engine_key=str(stats.get("engine_key", "")),
                    engine_compiled=bool(stats.get("engine_compiled", 0)),
                    model_built=BUILD_STATS["built"] > built)  # fmt: skip
-        row["solver_s"] = float(traj.wall_time)
-        row["t_last"] = float(traj.t[-1])
+        got["solver_s"] = float(traj.wall_time)
+        got["t_last"] = float(traj.t[-1])
         if traj.blowup is not None:
             b = traj.blowup
-            row.update(status="blowup", message=str(b.message)[:MAX_MESSAGE],
+            got.update(status="blowup", message=str(b.message)[:MAX_MESSAGE],
                        blowup_time=float(b.t), blowup_agent=str(b.agent),
                        blowup_variable=_component(b))  # fmt: skip
         else:
-            m = trajectory_metrics(traj, faults=job["faults"], band=job["band"],
-                                   transient=job["transient"])  # fmt: skip
-            measured = m.as_dict()  # the row is the JSON edge
-            row.update({k: _float(measured[k]) for k in METRICS})
-            row["status"] = "ok"
-            row["success"] = bool(m.final_error <= job["band"])
+            m = trajectory_metrics(traj, faults=opts.faults, band=opts.band,
+                                   transient=opts.transient)  # fmt: skip
+            got.update(status="ok", metrics=m.as_dict(),  # the row is the JSON edge
+                       success=bool(m.final_error <= opts.band))  # fmt: skip
     except Exception as exc:  # a case that raises is a result, not the end of the campaign
-        row.update(status="error", message=f"{type(exc).__name__}: {exc}"[:MAX_MESSAGE])
-    row["wall_s"] = time.perf_counter() - t0
-    return row
+        got.update(status="error", message=f"{type(exc).__name__}: {exc}"[:MAX_MESSAGE])
+    return case_row(job, **got, wall_s=time.perf_counter() - t0)
 
 
 def _component(b) -> str:
     """``"s1"`` from the record's name ``"F4.s1"`` (the variable with its component)."""
     name, agent = str(b.name), str(b.agent)
     return name[len(agent) + 1 :] if name.startswith(agent + ".") else str(b.variable)
-
-
-def _float(x: object) -> float:
-    return math.nan if x is None else float(x)
