@@ -20,7 +20,8 @@ import numpy as np
 
 from fodesign.scenario.load import parse_yaml
 from fodesign.sweep.distributions import DISTRIBUTIONS
-from fodesign.sweep.spec import Campaign, Distribution, expand_path, get_at, leaf_size, set_at
+from fodesign.sweep.paths import expand_path, get_at, leaf_size, set_at
+from fodesign.sweep.spec import Campaign, Distribution
 
 
 @dataclass(frozen=True)

@@ -58,7 +58,6 @@ MAX_LINES = 500
 LONG_FILES = {
     "fodesign/tune/__init__.py": 787,  # issue #22: typed tune results; the optimiser to a module
     "fodesign/compare/fair.py": 736,  # issue #22: typed fair-comparison results
-    "fodesign/sweep/spec.py": 569,  # issue #22: typed campaign jobs and rows
     "fodesign/symbolic/network.py": 554,  # issue #22: not split yet
     "codegen/embedded.py": 501,  # issue #22: not split yet
 }
