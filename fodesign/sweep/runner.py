@@ -23,7 +23,7 @@ from fodesign.errors import OutputPathError, ScenarioError, echo
 from fodesign.options import integer, positive
 from fodesign.progress import ProgressPrinter
 
-# the cluster's and the jobs' public names are also importable from here (as before the split)
+# the cluster's public names stay importable from here (as before the split to cluster.py)
 from fodesign.sweep.cluster import CONNECT_TIMEOUT as CONNECT_TIMEOUT
 from fodesign.sweep.cluster import WORKER_TIMEOUT, check_workers, close_client, dask_client
 from fodesign.sweep.cluster import WORKERS_PER_CORE as WORKERS_PER_CORE
