@@ -39,10 +39,31 @@ def verdicts(fc: dict) -> dict[str, str]:
     for a in fc["ablations"]:
         for t in a["tests"]:
             out[f"{t['scenario']}: full vs {t['against']} on {t['metric']}"] = t["verdict"]
+    aside = gate_aside(fc)
     for sc in fc["scenarios"]:
         o = fair_outperforms(SimpleNamespace(name=sc), None, fc)
         out[f"{sc}: outperforms_baselines"] = o.verdict
+        # a fixed 2B is not "converged" by the rule, so the claim itself is "not checkable"
+        # there; what its tests say is the verdict with that gate lifted
+        o = fair_outperforms(SimpleNamespace(name=sc), None, aside)
+        out[f"{sc}: outperforms_baselines ({GATE_ASIDE})"] = o.verdict
         out[f"{sc}: IT2"] = fc["it2_verdict"][sc]["verdict"]
+    return out
+
+
+#: The label of a verdict read with the convergence gate lifted (:func:`gate_aside`).
+GATE_ASIDE = "tests only, convergence gate aside"
+
+
+def gate_aside(fc: dict) -> dict:
+    """``fc`` with every tuning marked converged: the claim read from its tests alone."""
+    import copy
+
+    out = copy.deepcopy(fc)
+    for per in out["tuned"].values():
+        for t in per.values():
+            t["converged"] = True
+            (t.setdefault("provenance", {}) or {}).pop("provisional", None)
     return out
 
 

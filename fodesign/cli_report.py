@@ -185,7 +185,7 @@ def add_report(sub) -> None:
     )
     rp.add_argument("--scaling-horizon", type=float, metavar="SECONDS",
                     help="horizon of the runtime sweep over Q = 5..1000 followers (history "
-                         "soe) [s] (default: what fits ~2 minutes; 0.2 with --quick)")  # fmt: skip
+                         "soe) [s] (default: what fits ~1 minute; 0.2 with --quick)")  # fmt: skip
     rp.add_argument("--no-fair-comparison", action="store_true",
                     help="skip the fair comparison (tuned controllers judged on held-out seeds, "
                          "ablations)")  # fmt: skip

@@ -159,22 +159,25 @@ def _runs_and_leaders(subject, scenarios, horizon, checks: dict, cfg, *, workers
     from fodesign.simulation import text_progress
 
     chaos_kw = {"t_end": cfg["chaos_t_end"], "step": cfg["chaos_step"]}
-    tasks = []  # the chaos tests first: they are the longest
+    # started longest first: the proposed law's runs (observers and adaptive laws: the largest
+    # state), the chaos tests, then the baselines
+    tasks = []
     for sc in scenarios:
         what = f"leaders of {sc.name}: divergence of nearby trajectories"
         tasks.append(Task(f"{what} at order {sc.leaders[0].order:g}", leader_divergence, (sc,),
-                          chaos_kw))  # fmt: skip
+                          chaos_kw, rank=1))  # fmt: skip
         if sc is subject:
             kw = chaos_kw | {"alpha": 1.0, "t_end": cfg.get("integer_t_end", cfg["chaos_t_end"])}
             tasks.append(Task(f"leaders of {sc.name}: positive control, the same leaders at "
-                              "order 1", leader_divergence, (sc,), kw))  # fmt: skip
+                              "order 1", leader_divergence, (sc,), kw, rank=1))  # fmt: skip
     n_chaos = len(tasks)
     runs = plan_runs(list(scenarios), t_end=horizon)
     bar = text_progress() if progress and workers <= 1 else None  # one run at a time only
     for k, spec in enumerate(runs, 1):
         xi = checks[spec.scenario.name].part.analysis.hull_weights
         tasks.append(Task(f"simulate {k}/{len(runs)}: {spec.key}, {spec.t_end:g} s", execute,
-                          (spec,), {"progress": bar, "hull_weights": xi}))  # fmt: skip
+                          (spec,), {"progress": bar, "hull_weights": xi},
+                          rank=0 if spec.controller == "symbolic" else 2))  # fmt: skip
     stage(f"{len(runs)} simulations and {n_chaos} chaos tests on {workers} "
           f"process{'es' if workers > 1 else ''}")  # fmt: skip
 
@@ -310,7 +313,7 @@ def build_report(
         Short horizons and few agents (for tests): see :data:`QUICK`.
     scaling_horizon : float, optional
         Horizon [s] of the runtime sweep (Q = 5 ... 1000 followers, ``history="soe"``);
-        default: the longest that fits ~2 minutes on this machine
+        default: the longest that fits ~1 minute on this machine
         (:func:`fodesign.report.timing.scaling_horizon`), 0.2 s with ``quick``.
     command : str, optional
         The command line recorded in the reproducibility block.

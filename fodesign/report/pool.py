@@ -21,12 +21,14 @@ from typing import Any
 
 @dataclass(frozen=True)
 class Task:
-    """One call ``fn(*args, **kwargs)``; ``label`` names it on the progress stream."""
+    """One call ``fn(*args, **kwargs)``; ``label`` names it on the progress stream; tasks of
+    lower ``rank`` start first (the long ones: a pool that ends on a long task idles)."""
 
     label: str
     fn: Callable[..., Any]
     args: tuple = ()
     kwargs: dict | None = None
+    rank: int = 0
 
     def __call__(self) -> Any:
         return self.fn(*self.args, **(self.kwargs or {}))
@@ -57,7 +59,7 @@ def run_tasks(
     Parameters
     ----------
     tasks : sequence of Task
-        Submitted in order (put the long ones first: the pool takes them first come).
+        Started by ``rank``, then in order (the pool takes them first come).
     workers : int
         Processes; 1 runs every task in this process, in order.
     done : callable, optional
@@ -71,18 +73,20 @@ def run_tasks(
         propagates.
     """
     outcomes: list[Outcome | None] = [None] * len(tasks)
+    start = sorted(range(len(tasks)), key=lambda k: tasks[k].rank)
     if workers <= 1 or len(tasks) <= 1:
-        for k, task in enumerate(tasks):
+        for n, k in enumerate(start, 1):
+            task = tasks[k]
             try:
                 outcomes[k] = Outcome(task, value=task())
             except Exception as exc:  # noqa: BLE001 -- handed to the caller, which decides
                 outcomes[k] = Outcome(task, error=exc)
             if done is not None:
-                done(outcomes[k], k + 1)
+                done(outcomes[k], n)
         return outcomes  # type: ignore[return-value]
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:
-        pending = {pool.submit(_call, task): k for k, task in enumerate(tasks)}
+        pending = {pool.submit(_call, tasks[k]): k for k in start}
         try:
             finished = 0
             while pending:

@@ -40,7 +40,7 @@ from fodesign.scenario.model import Scenario
 SIZES = (5, 10, 20, 50, 100, 200, 500, 1000)
 QUICK_SIZES = (5, 10, 20, 40)
 #: Total seconds the default horizon of the full sweep aims at (:func:`scaling_horizon`).
-SCALING_BUDGET = 120.0
+SCALING_BUDGET = 60.0
 #: Horizon of the ``--quick`` sweep (s) when ``--scaling-horizon`` is not given.
 QUICK_HORIZON = 0.2
 #: Window of the quality measure when the horizon is shorter than the transient: its last 20 %.
