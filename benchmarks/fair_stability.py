@@ -143,6 +143,9 @@ def main(argv: list[str] | None = None) -> int:
                                 "horizon": opts.horizon, "rule": opts.rule().as_dict()},
         "budgets": {f"{sc}/{c}": v for (sc, c), v in budgets.items()},
         "converged_at_b": converged, "compared": len(a), "changed": changed,
+        "gate_aside": {sc: {"at_b": a[f"{sc}: outperforms_baselines ({GATE_ASIDE})"],
+                            "at_2b": b.get(f"{sc}: outperforms_baselines ({GATE_ASIDE})")}
+                       for sc in first["scenarios"]},
         "tiny": bool(args.tiny), "wall_time_s": time.perf_counter() - t0,
     }  # fmt: skip
     print(

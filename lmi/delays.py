@@ -26,6 +26,7 @@ Every range also carries a sampled inner bound (values attained, or approached a
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -217,7 +218,15 @@ def signal_range(
     """
     if not isinstance(t, sympy.Symbol):
         raise LmiError("t", f"expected a sympy Symbol, got {type(t).__name__}")
-    f = _as_expr(expr, t, "expr")
+    return _range_of(_as_expr(expr, t, "expr"), t, float(horizon), int(n_samples),
+                     int(max_boxes))  # fmt: skip
+
+
+@functools.lru_cache(maxsize=512)
+def _range_of(f: sympy.Expr, t: sympy.Symbol, horizon: float, n_samples: int,
+              max_boxes: int) -> Range:  # fmt: skip
+    # keyed by the expression: a network's followers repeat a few models (a 1000-follower
+    # `scenario scale` cycles five), and sympy's periodicity and the enclosure cost ~0.3 s each
     text = str(f)
     if t not in f.free_symbols:
         (iv,) = compile_intervals([f], [])([])

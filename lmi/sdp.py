@@ -220,7 +220,7 @@ def _skipped(q: int, max_size: int) -> SdpCrossCheck:
         False,
         True,
         (
-            f"skipped: Q = {q} > max_size = {max_size}. The SDP has Q(Q+1)/2 = "
+            f"Q = {q} > max_size = {max_size}. The SDP has Q(Q+1)/2 = "
             f"{q * (q + 1) // 2} unknowns; Clarabel factors a dense block of that size per "
             "iteration (O(Q^6)) and SCS needs a QxQ eigendecomposition per iteration (about "
             "5 s at Q = 300); the direct certificate stands alone above this size",

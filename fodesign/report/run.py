@@ -27,6 +27,8 @@ from fodesign.simulation import CONTROLLERS, simulate
 #: the runs are planned, so a baseline registered later takes part too).
 #: At most this many samples per run are kept for the figures (metrics use every step).
 MAX_SAMPLES = 10_000
+#: The history of the report's runs (``engine`` stays ``auto``: C where a compiler works).
+REPORT_HISTORY = "soe"
 #: Section 5.1's bias fault u_si = cos(2.5 t) (with beta^F = 0.55), simulated as its own run.
 BIAS_FAULT = "cos(2.5*t)"
 
@@ -115,8 +117,11 @@ def execute(
     the samples kept for plotting only (metrics are the same for any value).
     """
     sc = spec.scenario
+    # the short-memory history on the compiled loop, as the campaigns and the fair comparison
+    # run: on repaired over 50 s within 6.3e-12 of max |y| of fft's Python loop, metrics within
+    # 6e-11 relative, 4-9x less time (benchmarks/report_history.py); every step is kept
     traj = simulate(sc, controller=spec.controller, faults=spec.faults, t_end=spec.t_end,
-                    save_every=1, progress=progress)  # fmt: skip
+                    save_every=1, progress=progress, history=REPORT_HISTORY)  # fmt: skip
     metrics = measured = None
     if traj.blowup is None:
         metrics = trajectory_metrics(traj, faults=spec.faults, hull_weights=hull_weights)
@@ -134,6 +139,8 @@ def execute(
         "t_end": spec.t_end,
         "step": float(traj.options["step"]),
         "method": traj.options["method"],
+        "history": str(traj.options["solver_stats"].get("history", traj.options["history"])),
+        "engine": str(traj.options["solver_stats"].get("engine", "python")),
         "t_last": float(traj.t[-1]),
         "completed": traj.blowup is None,
         "blowup": None

@@ -108,3 +108,18 @@ def test_inputs_checked():
     assert err.value.field == "delay"
     with pytest.raises(TypeError):
         check_delays(delay=0.1, window=0.1, t=t, period=3)  # type: ignore[call-arg]
+
+
+def test_equal_expressions_are_bounded_once(monkeypatch):
+    # a network's followers repeat a few delay models: each distinct one is analysed once
+    import lmi.delays as dl
+
+    calls = []
+    real = dl._period
+    monkeypatch.setattr(dl, "_period", lambda f, t: calls.append(f) or real(f, t))
+    dl._range_of.cache_clear()
+    first = dl.signal_range(sympy.Rational(3, 7) * sympy.sin(2 * t) + 1, t)
+    again = dl.signal_range(1 + 3 * sympy.sin(2 * t) / 7, t)  # built anew, equal
+    other = dl.signal_range(sympy.Rational(3, 7) * sympy.sin(3 * t) + 1, t)
+    assert again is first and len(calls) == 2 and other.upper == pytest.approx(10 / 7)
+    assert first.rigorous and first.upper == pytest.approx(10 / 7, abs=1e-9)

@@ -239,12 +239,23 @@ def _stability(fc: dict) -> list:
         return [Paragraph(rich(b("Verdict stability: "), "not measured for these tune files "
                                "(python benchmarks/fair_stability.py measures it)."),
                           note=True)]  # fmt: skip
-    changed = st.get("changed") or []
-    what = ("no verdict changes" if not changed else f"{len(changed)} verdicts change: "
-            + "; ".join(f"{c.get('what')}: {c.get('at_b')} → {c.get('at_2b')}"
-                        for c in changed[:8]))  # fmt: skip
-    return [Paragraph(rich(b("Verdict stability"), f" ({st.get('how', 'B vs 2B')}): ", what,
-                           f" ({st.get('compared', '?')} verdicts compared)."),
+    aside = st.get("gate_aside") or {}
+    # a fixed 2B is not "converged" by the stopping rule, so the claim itself is "not
+    # checkable" there; what its tests say is the gate-aside verdict, stated first
+    changed = [c for c in st.get("changed") or []
+               if not (aside and str(c.get("what", "")).endswith(": outperforms_baselines"))
+               and "convergence gate aside" not in str(c.get("what", ""))]  # fmt: skip
+    head = ""
+    if aside:
+        head = ("outperforms_baselines read from its tests (the claim itself needs converged "
+                "tuning, which a fixed 2B is not): " + "; ".join(
+                    f"{sc} {v.get('at_b')} → {v.get('at_2b')}" for sc, v in aside.items())
+                + ". ")  # fmt: skip
+    what = ("no other verdict changes" if not changed else f"{len(changed)} other verdicts "
+            "change: " + "; ".join(f"{c.get('what')}: {c.get('at_b')} → {c.get('at_2b')}"
+                                   for c in changed))  # fmt: skip
+    return [Paragraph(rich(b("Verdict stability"), f" ({st.get('how', 'B vs 2B')}): ", head,
+                           what, f" ({st.get('compared', '?')} verdicts compared)."),
                       note=True)]  # fmt: skip
 
 

@@ -43,7 +43,8 @@ def simulation(report) -> Section:
             )
             fl = "u_s = cos 2.5t" if r.spec.bias else ("with" if rec["faults"] else "without")
             rows.append(((rec["controller"],), (fl,),
-                         (f"{rec['t_end']:g} s, h = {rec['step']:g}, {rec['method']}",), (st,),
+                         (f"{rec['t_end']:g} s, h = {rec['step']:g}, {rec['method']}, "
+                          f"{rec.get('history', 'fft')}/{rec.get('engine', 'python')}",), (st,),
                          (num(m.get("final_error")),), (num(m.get("max_abs_u")),),
                          (seconds(rec["wall_time"]),)))  # fmt: skip
         table = Table(
