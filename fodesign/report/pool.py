@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -70,7 +71,8 @@ def run_tasks(
     list of Outcome
         In the order of ``tasks``. A task that raised has its exception in ``error``; an
         exception that is not an ``Exception`` (KeyboardInterrupt) stops the pool and
-        propagates.
+        propagates. The workers ignore SIGINT (a terminal's Ctrl-C signals the whole group):
+        this process terminates them, at once, and raises.
     """
     outcomes: list[Outcome | None] = [None] * len(tasks)
     start = sorted(range(len(tasks)), key=lambda k: tasks[k].rank)
@@ -85,7 +87,9 @@ def run_tasks(
                 done(outcomes[k], n)
         return outcomes  # type: ignore[return-value]
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:
+    before = {p.pid for p in multiprocessing.active_children()}
+    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx,
+                             initializer=_ignore_interrupt) as pool:  # fmt: skip
         pending = {pool.submit(_call, tasks[k]): k for k in start}
         try:
             finished = 0
@@ -102,10 +106,19 @@ def run_tasks(
                     if done is not None:
                         done(outcomes[k], finished)
         except BaseException:
+            # Ctrl-C reaches this process only (the workers ignore it: no traceback from
+            # them); stop what they run now, not when their task ends
             pool.shutdown(wait=False, cancel_futures=True)
+            for proc in multiprocessing.active_children():
+                if proc.pid not in before:
+                    proc.terminate()
             raise
     return outcomes  # type: ignore[return-value]
 
 
 def _call(task: Task) -> Any:
     return task()
+
+
+def _ignore_interrupt() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -5,6 +5,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -56,3 +61,49 @@ def test_report_runs_on_two_processes_equal_the_serial_ones():
             chaos_a["repaired"][order].largest_exponent
             == chaos_b["repaired"][order].largest_exponent
         )
+
+
+#: A task that, like a long run in C, does not stop at a KeyboardInterrupt of its own.
+STUBBORN = """
+import time
+
+
+def nap(seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        try:
+            time.sleep(0.05)
+        except KeyboardInterrupt:
+            pass
+"""
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX process groups")
+def test_ctrl_c_stops_the_pool_at_once_without_worker_tracebacks(tmp_path):
+    # a terminal's Ctrl-C signals the whole group: the workers ignore it, this process stops
+    # them at once (not when their 60 s tasks end) and raises KeyboardInterrupt
+    (tmp_path / "stubborn.py").write_text(STUBBORN)
+    script = (
+        f"import sys; sys.path.insert(0, {str(tmp_path)!r})\n"
+        "from stubborn import nap\n"
+        "from fodesign.report.pool import Task, run_tasks\n"
+        "try:\n"
+        "    run_tasks([Task('a', nap, (60,)), Task('b', nap, (60,))], workers=2)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', flush=True)\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
+    try:
+        time.sleep(5)  # the workers are spawned and napping
+        t0 = time.monotonic()
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=50)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert out.strip() == "interrupted" and "Traceback" not in err, err
+    assert time.monotonic() - t0 < 20  # far less than the tasks' 60 s
