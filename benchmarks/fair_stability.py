@@ -31,6 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def verdicts(fc: dict) -> dict[str, str]:
     """``{what: verdict}`` of one comparison: tests, outperforms_baselines, IT2."""
+    from fodesign.compare.fair import GATE_ASIDE
     from fodesign.report.evaluators_fair import fair_outperforms
 
     out = {}
@@ -49,10 +50,6 @@ def verdicts(fc: dict) -> dict[str, str]:
         out[f"{sc}: outperforms_baselines ({GATE_ASIDE})"] = o.verdict
         out[f"{sc}: IT2"] = fc["it2_verdict"][sc]["verdict"]
     return out
-
-
-#: The label of a verdict read with the convergence gate lifted (:func:`gate_aside`).
-GATE_ASIDE = "tests only, convergence gate aside"
 
 
 def gate_aside(fc: dict) -> dict:
@@ -95,6 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     from fodesign.atomic import write_json
     from fodesign.compare.fair import (
         FULL,
+        GATE_ASIDE,
         QUICK,
         FairOptions,
         fair_comparison,

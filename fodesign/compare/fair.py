@@ -214,6 +214,12 @@ def shipped_files(scenarios: Sequence[str]) -> dict:
     return found
 
 
+#: How a verdict-stability record (``benchmarks/fair_stability.py``) labels
+#: ``outperforms_baselines`` read from its tests alone, the convergence gate lifted (a fixed 2B
+#: is never "converged" by the stopping rule).
+GATE_ASIDE = "tests only, convergence gate aside"
+
+
 def shipped_stability() -> dict | None:
     """The shipped record of ``benchmarks/fair_stability.py`` (``tuned/stability.json``)."""
     import json

@@ -90,7 +90,7 @@ def run_tasks(
     before = {p.pid for p in multiprocessing.active_children()}
     with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx,
                              initializer=_ignore_interrupt) as pool:  # fmt: skip
-        pending = {pool.submit(_call, tasks[k]): k for k in start}
+        pending = {pool.submit(tasks[k]): k for k in start}  # a Task is its own call
         try:
             finished = 0
             while pending:
@@ -114,10 +114,6 @@ def run_tasks(
                     proc.terminate()
             raise
     return outcomes  # type: ignore[return-value]
-
-
-def _call(task: Task) -> Any:
-    return task()
 
 
 def _ignore_interrupt() -> None:

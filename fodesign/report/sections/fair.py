@@ -10,6 +10,7 @@ It renders ``report.fair_comparison`` (the ``fair_comparison`` dict of ``metrics
 from __future__ import annotations
 
 from fodesign.compare import stats
+from fodesign.compare.fair import GATE_ASIDE
 from fodesign.document import (
     Callout,
     Paragraph,
@@ -244,7 +245,7 @@ def _stability(fc: dict) -> list:
     # checkable" there; what its tests say is the gate-aside verdict, stated first
     changed = [c for c in st.get("changed") or []
                if not (aside and str(c.get("what", "")).endswith(": outperforms_baselines"))
-               and "convergence gate aside" not in str(c.get("what", ""))]  # fmt: skip
+               and GATE_ASIDE not in str(c.get("what", ""))]  # fmt: skip
     head = ""
     if aside:
         head = ("outperforms_baselines read from its tests (the claim itself needs converged "
