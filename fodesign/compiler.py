@@ -148,6 +148,34 @@ def build_key(cmd: Sequence[str], flags: Sequence[str]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
+def _run_compiler(args: list[str]) -> None:
+    proc = subprocess.run(args, capture_output=True, text=True, check=False)
+    if proc.returncode != 0 or proc.stderr.strip():
+        raise CompileError(args, proc.stderr or f"exit code {proc.returncode}")
+
+
+def compile_object(
+    source: str | os.PathLike,
+    output: str | os.PathLike,
+    *,
+    cc: str | None = None,
+    cflags: Sequence[str] = STRICT_CFLAGS,
+    include_dirs: Sequence[str | os.PathLike] = (),
+) -> Path:
+    """Compile one C file into the object ``output`` (``-c``), to link with
+    :func:`compile_library`: so one library's files can take different flags.
+
+    Raises
+    ------
+    CompileError
+        With the compiler's diagnostics when it fails (any warning fails: ``-Werror``).
+    """
+    cmd = find_compiler(cc)
+    _run_compiler([*cmd, *cflags, *(f"-I{d}" for d in include_dirs), "-c", str(source), "-o",
+                   str(output)])  # fmt: skip
+    return Path(output)
+
+
 def compile_library(
     sources: Sequence[str | os.PathLike],
     output: str | os.PathLike,
@@ -160,7 +188,7 @@ def compile_library(
 
     Parameters
     ----------
-    sources : paths of C files
+    sources : paths of C files (or objects from :func:`compile_object`)
     output : path of the ``.so``
     cc : str, optional
         Compiler command (see :func:`find_compiler`).
@@ -189,9 +217,7 @@ def compile_library(
             *cmd, *cflags, *SHARED_FLAGS, *(f"-I{d}" for d in include_dirs),
             *(str(s) for s in sources), "-o", str(built), *LIBS,
         ]  # fmt: skip
-        proc = subprocess.run(args, capture_output=True, text=True, check=False)
-        if proc.returncode != 0 or proc.stderr.strip():
-            raise CompileError(args, proc.stderr or f"exit code {proc.returncode}")
+        _run_compiler(args)
         data = built.read_bytes()
         write_bytes(output, data, mode=0o755)
         # after the library: a reader between the two renames sees a mismatch and rebuilds

@@ -29,6 +29,7 @@ from fodesign.compiler import (
     STRICT_CFLAGS,
     CodegenError,
     compile_library,
+    compile_object,
     compiler_identity,
     find_compiler,
     silence_unused_parameters,
@@ -44,7 +45,7 @@ from .exceptions import FdeInputError
 DRIVER = Path(__file__).with_name("c") / "loop.c"
 HEADER = DRIVER.with_name("loop.h")
 #: Bump when the emitted text changes for the same Functions.
-LOOP_VERSION = 3  # 2: f takes the parameter vector p; 3: loop.h, strict flags, native code
+LOOP_VERSION = 4  # 2: f takes p; 3: loop.h, strict flags, native code; 4: generated at -O2
 #: The foundation's strict flags at -O3, and no FMA contraction, so the element-wise
 #: operations round as numpy's do (vectorising across entries reorders no sum).
 CFLAGS = (*(f for f in STRICT_CFLAGS if f != "-O2"), "-O3", "-ffp-contract=off")
@@ -53,6 +54,11 @@ CFLAGS = (*(f for f in STRICT_CFLAGS if f != "-O2"), "-O3", "-ffp-contract=off")
 #: cache shared by other machines never loads code they cannot run. Dropped when the compiler
 #: does not know the flag.
 NATIVE_FLAGS = ("-march=native",)
+#: The optimisation level of CasADi's generated code (straight-line, no loops to vectorise):
+#: -O3 took 1.7x the compiler's CPU time of -O2 on `repaired` (2.2 s against 1.3 s with the
+#: driver) for no measurable change in a 10 s run, and a first report compiles ~30 of them.
+#: The drivers keep -O3: their history passes are what vectorisation speeds up.
+GENERATED_OPT = "-O2"
 
 _LOCK = threading.Lock()
 _LOADED: dict[str, ctypes.CDLL] = {}
@@ -184,7 +190,13 @@ def loop_cflags(cmd: tuple[str, ...]) -> tuple[str, ...]:
 def _flags_key(cmd: list[str]) -> str:
     flags = loop_cflags(tuple(cmd))
     native = f" cpu {cpu_identity()}" if NATIVE_FLAGS[0] in flags else ""
-    return " ".join([*cmd, *flags]) + native
+    return " ".join([*cmd, *flags]) + f" generated {GENERATED_OPT}" + native
+
+
+def _generated_object(src: Path, cmd: list[str], cc: str | None) -> Path:
+    """CasADi's C ``src`` compiled at :data:`GENERATED_OPT` (the driver's other flags)."""
+    flags = tuple(GENERATED_OPT if f == "-O3" else f for f in loop_cflags(tuple(cmd)))
+    return compile_object(src, src.with_suffix(".o"), cc=cc, cflags=flags)
 
 
 def _key(fns: RhsFunctions, cmd: list[str]) -> str:
@@ -246,7 +258,8 @@ def load(fns: RhsFunctions, *, cc: str | None = None) -> Loaded:
 
     def build(tmp: Path, target: Path) -> None:
         src, defs = _generate(fns, tmp, key)
-        compile_library([src, DRIVER], target, cc=cc, cflags=(*loop_cflags(tuple(cmd)), *defs),
+        compile_library([_generated_object(src, cmd, cc), DRIVER], target, cc=cc,
+                        cflags=(*loop_cflags(tuple(cmd)), *defs),
                         include_dirs=[DRIVER.parent])  # fmt: skip
 
     lib, built = _cached_library(key, "libfdeloop.so", build)
@@ -321,7 +334,7 @@ def row_function(fn: Any, params: Any, *, cc: str | None = None) -> Callable:
         src.write_text(silence_unused_parameters(src.read_text(encoding="utf-8")),
                        encoding="utf-8")  # fmt: skip
         defs = (f"-DFDE_H={name}", f"-DFDE_H_WORK={name}_work")
-        compile_library([src, ROWS_DRIVER], target, cc=cc,
+        compile_library([_generated_object(src, cmd, cc), ROWS_DRIVER], target, cc=cc,
                         cflags=(*loop_cflags(tuple(cmd)), *defs),
                         include_dirs=[DRIVER.parent])  # fmt: skip
 

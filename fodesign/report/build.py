@@ -144,10 +144,14 @@ def _certificates(scenarios, stage) -> tuple[dict, dict, dict, dict]:
 
 
 def _runs_and_leaders(subject, scenarios, horizon, checks: dict, cfg, *, workers: int,
-                      progress: bool, stage) -> tuple[list, dict]:  # fmt: skip
+                      progress: bool, stage, sweep_base: str | None = None
+                      ) -> tuple[list, dict]:  # fmt: skip
     """Every planned run (fodesign.report.run.plan_runs), simulated and measured, and the chaos
     test of every scenario's leaders (the order-1 positive control on the subject), as tasks of
-    :func:`fodesign.report.pool.run_tasks` on ``workers`` processes.
+    :func:`fodesign.report.pool.run_tasks` on ``workers`` processes. With ``sweep_base`` and
+    the compiled sweep, the runtime sweep's loops are compiled there too, last
+    (:func:`fodesign.report.timing.prepare_size`): on a machine's first run they were ~25 s of
+    compiling inside a stage that runs alone.
 
     Where Assumption 1 fails, a controller that needs the hull weights ξ (a baseline) cannot
     be built: that run is left out (its claims are then not checkable), the others run.
@@ -178,7 +182,14 @@ def _runs_and_leaders(subject, scenarios, horizon, checks: dict, cfg, *, workers
         tasks.append(Task(f"simulate {k}/{len(runs)}: {spec.key}, {spec.t_end:g} s", execute,
                           (spec,), {"progress": bar, "hull_weights": xi},
                           rank=0 if spec.controller == "symbolic" else 2))  # fmt: skip
-    stage(f"{len(runs)} simulations and {n_chaos} chaos tests on {workers} "
+    n_runs = len(tasks)
+    if sweep_base is not None and cfg["sweep_engine"] == "c" and workers > 1:
+        from fodesign.report.timing import prepare_size
+
+        tasks += [Task(f"compile the runtime sweep's loop at Q = {q}", prepare_size,
+                       (sweep_base, q), rank=3) for q in cfg["sizes"]]  # fmt: skip
+    loops = f", {len(tasks) - n_runs} loops of the runtime sweep" if len(tasks) > n_runs else ""
+    stage(f"{len(runs)} simulations and {n_chaos} chaos tests{loops} on {workers} "
           f"process{'es' if workers > 1 else ''}")  # fmt: skip
 
     def done(out, finished: int) -> None:
@@ -197,7 +208,7 @@ def _runs_and_leaders(subject, scenarios, horizon, checks: dict, cfg, *, workers
             chaos[sc.name]["integer"] = _value(outcomes[k])
             k += 1
     results = []
-    for spec, out in zip(runs, outcomes[n_chaos:], strict=True):
+    for spec, out in zip(runs, outcomes[n_chaos:n_runs], strict=True):
         if isinstance(out.error, ScenarioError) and checks[spec.scenario.name].part.unreachable:
             stage(f"  {spec.key} not simulated: {out.error}")
             continue
@@ -350,7 +361,8 @@ def build_report(
 
     checks, summaries, facts, equations = _certificates(scenarios, stage)
     results, chaos = _runs_and_leaders(subject, scenarios, horizon, checks, cfg,
-                                       workers=workers, progress=progress, stage=stage)  # fmt: skip
+                                       workers=workers, progress=progress, stage=stage,
+                                       sweep_base=base)  # fmt: skip
     runs = {(r.spec.scenario.name, r.spec.controller, r.spec.faults): r
             for r in results if not r.spec.bias}  # fmt: skip
     records = {k: r.record for k, r in runs.items()}

@@ -358,6 +358,19 @@ def runtime_scaling(
     )  # fmt: skip
 
 
+def prepare_size(base: str | Path, followers: int, *, seed: int = 0) -> str:
+    """Compile (into the cache) the loop :func:`runtime_scaling` runs at ``followers``, by a
+    two-step run of the same synthetic network: the report does this in its pool, beside the
+    simulations, so the sweep, which runs alone, compiles nothing on a machine's first run.
+    Returns what was prepared (the pool's label)."""
+    from fodesign.scenario.synthetic import scaled_scenario
+    from fodesign.simulation import simulate
+
+    sc = scaled_scenario(int(followers), seed=seed, base=base)
+    simulate(sc, t_end=2 * sc.simulation.step, history="soe", engine="c")
+    return f"Q = {followers}"
+
+
 def _time_size(sc: Scenario, t_end: float, start: float, repeats: int, engine: str) -> dict:
     """Best solver wall time of ``sc`` over its runs, and the quality of the first run: the
     RMSE of every solver step, streamed (:class:`fodesign.metrics.RmseStream`) while only

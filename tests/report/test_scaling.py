@@ -134,3 +134,28 @@ def test_quick_report_records_the_sweep(quick_report):
     assert sw["after_transient"] is (sw["t_end"] > TRANSIENT)
     assert quick_report.metrics["options"]["scaling_horizon"] == sw["t_end"]
     assert "RMSE after the transient is undefined" in quick_report.html
+
+
+def test_a_prepared_size_is_compiled_once_and_the_sweep_compiles_nothing(tmp_path, monkeypatch):
+    # the report compiles the sweep's loops in its pool (another process, the shared cache):
+    # the sweep, which runs alone and is timed, must then find every library it loads
+    from fodesign.compiler import find_compiler
+    from fodesign.fde import compiled_build as cb
+    from fodesign.report.timing import prepare_size
+
+    try:
+        find_compiler(None)
+    except Exception:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("FODESIGN_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(cb, "_LOADED", {})
+    before = dict(cb.LOAD_STATS)
+    assert prepare_size(BASE, 3) == "Q = 3"
+    compiled = cb.LOAD_STATS["compiled"] - before["compiled"]
+    assert compiled >= 1  # the loop (and the saved rows' function) were built here
+    monkeypatch.setattr(cb, "_LOADED", {})  # as a fresh process would start
+    hits = cb.LOAD_STATS["cache_hits"]
+    res = runtime_scaling(BASE, (3,), t_end=0.06, engine="c", horizon_rule="test")
+    assert res.completed == (True,)
+    assert cb.LOAD_STATS["compiled"] - before["compiled"] == compiled  # nothing new
+    assert cb.LOAD_STATS["cache_hits"] - hits == compiled  # every library found in the cache
