@@ -1,0 +1,68 @@
+"""The optimisation level of CasADi's generated C in the compiled loop: compile cost and run time.
+
+    python benchmarks/generated_opt.py [--scenario repaired] [--t-end 10] [--level=-O1]
+
+Builds the loop (and the saved rows' function) twice in one process, with the generated code
+at -O3 and at :data:`fodesign.fde.compiled_build.GENERATED_OPT` (the drivers at -O3 both
+times), each into a fresh cache, and prints the compiler's CPU seconds of each build, then the
+run's wall time, alternating the two libraries ``--repeats`` times (minimum kept), their ratio,
+and the largest difference of the two trajectories (equal bits expected: no FMA contraction,
+no reassociation at either level). What justifies ``GENERATED_OPT``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import tempfile
+import time
+
+import numpy as np
+
+
+def _children_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="repaired")
+    ap.add_argument("--t-end", type=float, default=10.0)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--level", default=None, help="against -O3 (default: GENERATED_OPT)")
+    args = ap.parse_args()
+    os.environ["FODESIGN_CACHE_DIR"] = tempfile.mkdtemp(prefix="fodesign-opt-")
+
+    from fodesign.fde import compiled_build as cb
+    from fodesign.scenario.load import load_scenario
+    from fodesign.simulation import simulate
+
+    sc = load_scenario(args.scenario)
+    levels = ("-O3", args.level or cb.GENERATED_OPT)
+    runs: dict[str, list[float]] = {lv: [] for lv in levels}
+    last = {}
+    for lv in levels:  # each level has its own cache key (the flags are hashed)
+        cb.GENERATED_OPT = lv
+        c0 = _children_cpu()
+        simulate(sc, t_end=2 * sc.simulation.step, history="soe", engine="c")
+        print(f"generated {lv}: compiler CPU {_children_cpu() - c0:.2f} s (loop and rows)")
+    for _ in range(args.repeats):
+        for lv in levels:
+            cb.GENERATED_OPT = lv
+            t0 = time.perf_counter()
+            tr = simulate(sc, t_end=args.t_end, history="soe", engine="c")
+            runs[lv].append(time.perf_counter() - t0)
+            last[lv] = tr.y
+    best = {lv: min(v) for lv, v in runs.items()}
+    for lv in levels:
+        print(f"generated {lv}: {args.scenario}, {args.t_end:g} s run, best of "
+              f"{args.repeats}: {best[lv]:.3f} s")  # fmt: skip
+    print(f"ratio {levels[1]} / -O3: {best[levels[1]] / best['-O3']:.3f}")
+    diff = float(np.max(np.abs(last[levels[1]] - last["-O3"])))
+    print(f"largest trajectory difference: {diff:.3g}")
+
+
+if __name__ == "__main__":
+    main()
