@@ -12,6 +12,7 @@ driver's text, the flags, the compiler and casadi's version, and the library is 
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import hashlib
@@ -270,8 +271,9 @@ def load(fns: RhsFunctions, *, cc: str | None = None) -> Loaded:
 def _cached_library(key: str, name: str, build: Callable[[Path, Path], None]):
     """``(library, built)``: the library ``name`` of ``key`` from this process, else from the
     cache, else ``build(tmp, target)`` (sources generated in a temporary directory beside
-    ``target``; :func:`~fodesign.compiler.compile_library` renames the result into place, so
-    concurrent builds of one key both end with a valid library)."""
+    ``target``; :func:`~fodesign.compiler.compile_library` renames the result into place, so a
+    reader never sees a partial library), one process at a time per key (:func:`_build_lock`).
+    """
     built = False
     with _LOCK:
         lib = _LOADED.get(key)
@@ -279,13 +281,36 @@ def _cached_library(key: str, name: str, build: Callable[[Path, Path], None]):
             target = writable_cache() / "fde" / key / name
             if not cache_intact(target):
                 target.parent.mkdir(parents=True, exist_ok=True)
-                with tempfile.TemporaryDirectory(dir=target.parent, prefix=".gen.") as tmp:
-                    build(Path(tmp), target)
-                built = True
+                with _build_lock(target):  # another process building it: wait, then load
+                    if not cache_intact(target):
+                        with tempfile.TemporaryDirectory(dir=target.parent,
+                                                         prefix=".gen.") as tmp:  # fmt: skip
+                            build(Path(tmp), target)
+                        built = True
             lib = ctypes.CDLL(str(target))
             _LOADED[key] = lib
         LOAD_STATS["compiled" if built else "cache_hits"] += 1
     return lib, built
+
+
+@contextlib.contextmanager
+def _build_lock(target: Path):
+    """An exclusive ``flock`` on ``target``'s ``.lock`` file while it is built, so concurrent
+    processes (two campaign workers starting cases of one formulation) compile it once: the
+    second waits for the first and loads its library instead of compiling it again. Released
+    by the OS if the builder dies; where ``flock`` is missing, no lock (the build-then-rename
+    stays safe, only not deduplicated)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    with open(target.with_name(f".{target.name}.lock"), "a+b") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
 
 def cache_intact(target: Path) -> bool:

@@ -79,6 +79,8 @@ def test_two_processes_compiling_one_key_both_succeed(tmp_path):
     assert all(p.returncode == 0 for p in procs), [o[1][-500:] for o in outs]
     lines = [o[0].split() for o in outs]
     assert {ln[0] for ln in lines} == {"c"} and len({ln[1] for ln in lines}) == 1
+    # compiled once: the second process waited for the first's build (a lock per key)
+    assert sum(int(ln[2]) for ln in lines) == 1, lines
     libs = list((tmp_path / "cache" / "fde").glob("*/libfdeloop.so"))
     assert len(libs) == 1 and libs[0].stat().st_size > 0
     assert not list((tmp_path / "cache" / "fde").glob("*/.gen.*"))  # no temporary left
