@@ -482,13 +482,14 @@ def _tuned_record(res: dict, source: str) -> dict:
     return out
 
 
-def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluation: list[int],
-                   client, loaded: dict, out: Path | None, bar: _Progress,
-                   fixed: dict, optimiser_seed: int | None, command: str) -> dict:  # fmt: skip
-    from fodesign.metrics import leader_speed
-    from fodesign.simulation import adaptive_final
+def _scenario_tune(scenario: str, opts: FairOptions, tuning: list[int],
+                   evaluation: list[int], client, loaded: dict, out: Path | None,
+                   bar: _Progress, fixed: dict, optimiser_seed: int | None,
+                   command: str) -> dict:  # fmt: skip
+    """The scenario's campaign data and every controller's tuned gains: ``loaded``, or tuned
+    here (each tuning waits for its own simulations; all of them run before any evaluation is
+    submitted, so a tuning never queues behind evaluations)."""
     from fodesign.sweep.draw import parsed_base
-    from fodesign.sweep.runner import run_variants
 
     base = draws_campaign(scenario, t_end=opts.horizon, step=opts.step)
     raw = copy.deepcopy(parsed_base(base.base_text))
@@ -496,7 +497,7 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
     data = _ablation_data(raw)
     for ctrl in compared():
         data = explicit_defaults(data, TUNABLES.get(ctrl)(n), n)
-    tuned, rows = {}, {}
+    tuned = {}
     name = Path(scenario).stem
     rule = opts.rule()
     for ctrl in compared():
@@ -525,41 +526,61 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
         if set(res["tuning_seeds"]) & set(evaluation):
             raise AssertionError(f"{ctrl}: tuned on an evaluation seed")
         tuned[ctrl] = res
+    return {"name": name, "data": data, "tuned": tuned}
+
+
+def _scenario_submit(scenario: str, prep: dict, opts: FairOptions, tuning: list[int],
+                     evaluation: list[int], client) -> dict:  # fmt: skip
+    """Submit the held-out evaluation of every controller and the ablations without waiting
+    (:func:`fodesign.sweep.runner.submit_variants`; :func:`_scenario_collect` waits): the
+    workers run one arm while this prepares the next (its campaign, the ablations' nominal
+    run), and compile one arm's loop while the other worker compiles another's."""
+    from fodesign.simulation import adaptive_final
+    from fodesign.sweep.runner import submit_variants
+
+    name, data, tuned = prep["name"], prep["data"], prep["tuned"]
+    pending = {}
+    for ctrl in compared():
         camp = draws_campaign(scenario, controller=ctrl, t_end=opts.horizon, step=opts.step,
                               data=data)  # fmt: skip
-        bar.line(f"fair comparison: evaluating {ctrl} on {len(evaluation)} held-out seeds of "
-                 f"{name}", force=True)  # fmt: skip
-        df = run_variants(
-            camp,
-            [res["gains"]],
-            cases=evaluation,
-            client=client,
-            progress=bar.cases(f"fair comparison: evaluating {ctrl} on {name}"),
-        )
-        bar.done = bar.base + len(evaluation)
-        rows[ctrl] = df.to_dict("records")
+        pending[ctrl] = submit_variants(camp, [tuned[ctrl]["gains"]], cases=evaluation,
+                                        client=client)  # fmt: skip
     gains = tuned["symbolic"]["gains"]
     camp = draws_campaign(scenario, controller="symbolic", t_end=opts.horizon, step=opts.step,
                           data=data)  # fmt: skip
     nominal = _nominal_run(data, gains, camp, tuning[0], opts.horizon, opts.step)
     frozen = adaptive_final(nominal) if nominal.blowup is None else {}
     variants = _variants(gains, frozen)
+    pending["ablations"] = submit_variants(camp, list(variants.values()), cases=evaluation,
+                                           client=client)  # fmt: skip
+    return {"name": name, "tuned": tuned, "pending": pending, "variants": variants,
+            "nominal": nominal}  # fmt: skip
+
+
+def _scenario_collect(sub: dict, opts: FairOptions, evaluation: list[int],
+                      bar: _Progress) -> dict:  # fmt: skip
+    """Wait for what :func:`_scenario_submit` submitted: the rows of every arm."""
+    from fodesign.metrics import leader_speed
+
+    name, pending, variants, nominal = sub["name"], sub["pending"], sub["variants"], sub["nominal"]
+    rows = {}
+    for ctrl in compared():
+        bar.line(f"fair comparison: evaluating {ctrl} on {len(evaluation)} held-out seeds of "
+                 f"{name}", force=True)  # fmt: skip
+        df = pending[ctrl].result(progress=bar.cases(f"fair comparison: evaluating {ctrl} on "
+                                                     f"{name}"))  # fmt: skip
+        bar.done = bar.base + len(evaluation)
+        rows[ctrl] = df.to_dict("records")
     bar.line(f"fair comparison: {len(variants)} ablations on {len(evaluation)} held-out seeds "
              f"of {name}", force=True)  # fmt: skip
-    df = run_variants(
-        camp,
-        list(variants.values()),
-        cases=evaluation,
-        client=client,
-        progress=bar.cases(f"fair comparison: ablations on {name}"),
-    )
+    df = pending["ablations"].result(progress=bar.cases(f"fair comparison: ablations on {name}"))
     bar.done = bar.base + len(variants) * len(evaluation)
     abl = {"full": rows["symbolic"]}
-    for k, name in enumerate(variants):
-        abl[name] = df[df["variant"] == k].to_dict("records")
+    for k, variant in enumerate(variants):
+        abl[variant] = df[df["variant"] == k].to_dict("records")
     speed = (leader_speed(nominal.t, nominal.leaders, (min(TRANSIENT, opts.horizon / 2),
                                                         opts.horizon)))  # fmt: skip
-    return {"tuned": tuned, "rows": rows, "ablations": abl, "leader_speed": speed}
+    return {"tuned": sub["tuned"], "rows": rows, "ablations": abl, "leader_speed": speed}
 
 
 def _families(tests: list[dict], alpha: float) -> None:
@@ -660,11 +681,20 @@ def fair_comparison(
     owned = False
     if client is None:
         client, owned = _client(scheduler, workers)
+    subs: dict = {}
     try:
-        parts = {sc: _scenario_part(sc, options, tuning, evaluation, client, loaded, out, bar,
-                                    fixed, optimiser_seed, command or "fodesign.compare.fair."
-                                    "fair_comparison") for sc in scenarios}  # fmt: skip
+        # every tuning first, then every scenario's arms submitted before the first is awaited
+        prep = {sc: _scenario_tune(sc, options, tuning, evaluation, client, loaded, out, bar,
+                                   fixed, optimiser_seed, command or
+                                   "fodesign.compare.fair.fair_comparison")
+                for sc in scenarios}  # fmt: skip
+        for sc in scenarios:
+            subs[sc] = _scenario_submit(sc, prep[sc], options, tuning, evaluation, client)
+        parts = {sc: _scenario_collect(subs[sc], options, evaluation, bar) for sc in scenarios}
     finally:
+        for sub in subs.values():  # an error or Ctrl-C: nothing left running on the cluster
+            for p in sub["pending"].values():
+                p.cancel()
         if owned:
             _close(client)
     table, tests, ablations, samples, blowups = [], [], [], {}, {}

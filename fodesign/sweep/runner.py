@@ -242,9 +242,17 @@ def _gather(client, payloads: list[CaseJob], keys: list[str],
     after a case killed several workers): its row is ``status: error`` and is not persisted, so
     the next run retries it.
     """
+    _collect(client, _submit(client, payloads, keys), payloads, on_row)
+
+
+def _submit(client, payloads: list[CaseJob], keys: list[str]) -> list:
+    return client.map(run_case, payloads, key=keys, pure=False) if payloads else []
+
+
+def _collect(client, futures: list, payloads: list[CaseJob],
+             on_row: Callable[[dict, bool], None]) -> None:  # fmt: skip
     from distributed import as_completed
 
-    futures = client.map(run_case, payloads, key=keys, pure=False)
     job_of = {f.key: j for f, j in zip(futures, payloads, strict=True)}
     try:
         for fut in as_completed(futures):
@@ -272,6 +280,46 @@ def _compute(client, camp: Campaign, todo: list[int], rows: dict, store, info: d
     _gather(client, payloads, keys, on_row)
 
 
+@dataclasses.dataclass(eq=False)
+class PendingVariants:
+    """Variants submitted by :func:`submit_variants`, running on the cluster while the caller
+    prepares more; :meth:`result` waits for them (its table is :func:`run_variants`')."""
+
+    client: object
+    futures: list
+    payloads: list[CaseJob]
+
+    def result(self, progress: Callable[[int, int, dict], object] | bool | None = None
+               ) -> pd.DataFrame:  # fmt: skip
+        """Wait for every case and return the table, sorted by variant then case."""
+        rows: list[dict] = []
+        bar = _Progress(len(self.payloads), progress)
+        _collect(self.client, self.futures, self.payloads,
+                 lambda row, _: (rows.append(row), bar.update(row)))  # fmt: skip
+        return frame(rows)
+
+    def cancel(self) -> None:
+        """Cancel the cases not finished (the caller gave up: an error, Ctrl-C)."""
+        self.client.cancel([f for f in self.futures if not f.done()])
+
+
+def submit_variants(
+    campaign: Campaign | str | Path,
+    variants: Sequence[Mapping[str, object]],
+    *,
+    client,
+    cases: Sequence[int] | None = None,
+) -> PendingVariants:
+    """:func:`run_variants` without waiting: the cases are submitted to ``client`` (required)
+    and a :class:`PendingVariants` returned. The fair comparison submits every arm this way
+    before it waits for the first, so the workers never idle while it prepares the next."""
+    camp, payloads = _variant_payloads(campaign, variants, cases, None, None)
+    token = uuid.uuid4().hex[:12]
+    keys = [f"fodesign-variant-{token}-{n}" for n in range(len(payloads))]
+    return PendingVariants(client=client, futures=_submit(client, payloads, keys),
+                           payloads=payloads)  # fmt: skip
+
+
 def run_variants(
     campaign: Campaign | str | Path,
     variants: Sequence[Mapping[str, object]],
@@ -296,6 +344,25 @@ def run_variants(
         (variant, case), sorted by variant then case. An invalid value is that row's
         ``status: error``.
     """
+    camp, payloads = _variant_payloads(campaign, variants, cases, workers, scheduler)
+    owned = False
+    if payloads and client is None:
+        client, owned = dask_client(scheduler, workers)
+    try:
+        if not payloads:
+            return frame([])
+        token = uuid.uuid4().hex[:12]
+        keys = [f"fodesign-variant-{token}-{n}" for n in range(len(payloads))]
+        return PendingVariants(client=client, futures=_submit(client, payloads, keys),
+                               payloads=payloads).result(progress)  # fmt: skip
+    finally:
+        if owned:
+            close_client(client)
+
+
+def _variant_payloads(campaign, variants, cases, workers, scheduler
+                      ) -> tuple[Campaign, list[CaseJob]]:  # fmt: skip
+    """The campaign and one job per (variant, case), engines planned (:func:`plan_engines`)."""
     camp = campaign if isinstance(campaign, Campaign) else load_campaign(campaign)
     check_workers(workers, scheduler)
     idx = (
@@ -319,21 +386,7 @@ def run_variants(
             columns = {**params, **job.columns, **params}
             payloads.append(dataclasses.replace(job, assignments=job.assignments + tuple(sets),
                                                 parameters=tuple(columns.items())))  # fmt: skip
-    payloads = plan_engines(camp, payloads)
-    rows: list[dict] = []
-    bar = _Progress(len(payloads), progress)
-    token = uuid.uuid4().hex[:12]
-    keys = [f"fodesign-variant-{token}-{n}" for n in range(len(payloads))]
-    owned = False
-    if payloads and client is None:
-        client, owned = dask_client(scheduler, workers)
-    try:
-        if payloads:
-            _gather(client, payloads, keys, lambda row, _: (rows.append(row), bar.update(row)))
-    finally:
-        if owned:
-            close_client(client)
-    return frame(rows)
+    return camp, plan_engines(camp, payloads)
 
 
 def engine_summary(df: pd.DataFrame, camp: Campaign) -> dict:
