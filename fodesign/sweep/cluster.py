@@ -9,6 +9,7 @@ that is no Dask scheduler or one without workers is a one-line error naming ``--
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import signal
 import threading
@@ -146,9 +147,13 @@ def dask_client(scheduler: str | None, workers: int | None, *,
     if scheduler is not None:
         return _connect(scheduler, worker_timeout), True
     n = check_workers(workers) or cores()
+    # CRITICAL: a worker's heartbeat racing the scheduler's shutdown logged an ERROR with two
+    # tracebacks to the user's terminal (a report under load); a failed case comes back as
+    # its row's error, a lost worker as KilledWorker, so no Dask log is the user's news
     with _sigint_ignored():
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=40)  # fmt: skip
+                               dashboard_address=":0",
+                               silence_logs=logging.CRITICAL)  # fmt: skip
     return Client(cluster), True
 
 
