@@ -202,7 +202,7 @@ def fmu_variables(
             "out.obs", k, f"observer Upsilon_{fol.name} (6) at the step's end (to the "
             f"out-neighbours), component {k + 1}")  # fmt: skip
 
-    from fodesign.symbolic.network import initial_adaptive
+    from fodesign.symbolic.assembly import initial_adaptive
 
     row = initial_adaptive(sc)[i]  # beta, mu, n_hat, m_hat, xi_lower, xi_upper
     for k in range(n):

@@ -31,263 +31,58 @@ import copy
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from fodesign.atomic import write_json
-from fodesign.compare.stats import HOLM, holm, paired_test, summary, verdict
+from fodesign.compare.judge import families, family_of, it2_verdict, summaries, test_pair
+from fodesign.compare.judge import samples as seed_samples
+from fodesign.compare.protocol import (
+    COMPARED,
+    FULL,
+    METRICS,
+    QUICK,
+    TABLE3_METRICS,
+    VARIANTS,
+    FairOptions,
+    check_protocol,
+    compared,
+    fair_scenarios,
+    seed_sets,
+)
+from fodesign.compare.stats import HOLM
+from fodesign.compare.tune_files import (
+    GATE_ASIDE,
+    check_tune_files,
+    display_path,
+    shipped_files,
+    shipped_path,
+    shipped_stability,
+    tune_file_name,
+    tuned_from,
+    tuned_record,
+    tuning_converged,
+    write_tune_files,
+)
 from fodesign.metrics import TRANSIENT
-from fodesign.options import integer
 from fodesign.tune import (
-    EVALUATION_OFFSET,
-    HORIZON,
     OBJECTIVE,
     OPTIMISER,
-    RTOL,
-    STEP,
     TUNABLES,
-    WINDOW,
-    StoppingRule,
-    budget_rule,
     draws_campaign,
     explicit_defaults,
-    formulation_sha256,
     json_ready,
     set_path,
     tune,
 )
 
 __all__ = [
-    "COMPARED", "METRICS", "QUICK", "FULL", "TABLE3_METRICS", "VARIANTS", "FairOptions",
-    "fair_comparison", "shipped_files", "tuning_converged",
+    "COMPARED", "FULL", "GATE_ASIDE", "METRICS", "QUICK", "TABLE3_METRICS", "VARIANTS",
+    "FairOptions", "check_protocol", "check_tune_files", "compared", "fair_comparison",
+    "fair_scenarios", "family_of", "it2_verdict", "seed_sets", "shipped_files", "shipped_path",
+    "shipped_stability", "tuned_from", "tuning_converged", "write_tune_files",
 ]  # fmt: skip
-
-#: Controllers compared (registry ids); the first is the method under test.
-COMPARED = ("symbolic", "pid", "type1")
-
-
-def compared() -> tuple[str, ...]:
-    """The proposed controller first, then every other tunable controller
-    (:data:`fodesign.tune.TUNABLES`, read now: a baseline registered later takes part)."""
-    return ("symbolic", *(c for c in TUNABLES.names() if c != "symbolic"))
-
-
-#: Metrics compared, all lower-is-better: Table 3's RMSE (after the transient, so the random
-#: start does not dominate), settling time, overshoot and rejection time, plus the tuning
-#: objective's ITAE and the control effort.
-METRICS = ("rmse_after_transient", "itae", "settling_time", "overshoot_percent",
-           "rejection_onset", "control_effort")  # fmt: skip
-#: Table 3's four columns: the metrics ``outperforms_baselines`` claims (ITAE and effort are in
-#: the tables, but the paper does not claim them); with both baselines, one family of tests.
-TABLE3_METRICS = ("rmse_after_transient", "settling_time", "overshoot_percent", "rejection_onset")
-#: The ablation variants of the proposed law: name -> description.
-VARIANTS = {
-    "full": "the tuned proposed law (IT2 basis, observers, adaptive gains, sign terms)",
-    "type1_basis": "type-1 basis of the principal membership functions instead of IT2",
-    "no_fuzzy": "no fuzzy term: gamma5 = gamma6 = 0 and Xi = 0",
-    "ideal_leaders": "ideal leader information r_i = sum_k xi_ik v_k instead of observers",
-    "frozen_gains": "adaptive gains frozen at their final tuned values (gamma3..gamma8 = 0)",
-    "no_sign": "no sign terms: gamma3 = gamma4 = 0 and N = M = 0",
-}
-#: Ablation verdict on the IT2 basis reads these metrics.
-PRIMARY = ("rmse_after_transient", "itae")
-#: Smallest difference (share of the median) the IT2 verdict calls measurable.
-MIN_RELATIVE = 0.01
-
-
-@dataclass(frozen=True)
-class FairOptions:
-    """A fair comparison's protocol: seed counts, the tuner's stopping rule and limits
-    (simulations per tuned controller; ``budget`` = a fixed budget), horizon and step."""
-
-    tuning_seeds: int
-    evaluation_seeds: int
-    min_budget: int | None = None
-    max_budget: int | None = None
-    budget: int | None = None
-    rtol: float = RTOL
-    window: float = WINDOW
-    horizon: float = HORIZON
-    step: float = STEP
-
-    def rule(self) -> StoppingRule:
-        """The stopping rule every controller is tuned with (:func:`fodesign.tune.budget_rule`)."""
-        return budget_rule(budget=self.budget, min_budget=self.min_budget,
-                           max_budget=self.max_budget, n_seeds=self.tuning_seeds,
-                           rtol=self.rtol, window=self.window)  # fmt: skip
-
-
-#: ``fodesign report --quick``: >= 3 tuning seeds, >= 10 evaluation seeds, 10..30 candidates.
-QUICK = FairOptions(tuning_seeds=3, evaluation_seeds=10, min_budget=3 * 10, max_budget=3 * 30)
-#: The full report: >= 8 tuning seeds, >= 30 evaluation seeds, 30..150 candidates.
-FULL = FairOptions(tuning_seeds=8, evaluation_seeds=30)
-
-
-def check_protocol(quick: FairOptions = QUICK, full: FairOptions = FULL) -> None:
-    """The issue-21 seed counts: >= 8 tuning seeds in the full comparison and >= 3 with
-    ``--quick``, >= 30 and >= 10 held-out seeds (disjointness: :func:`seed_sets`)."""
-    if full.tuning_seeds < 8 or quick.tuning_seeds < 3:
-        raise AssertionError(f"tuning seeds: expected >= 8 (full) and >= 3 (quick), got "
-                             f"{full.tuning_seeds} and {quick.tuning_seeds}")  # fmt: skip
-    if full.evaluation_seeds < 30 or quick.evaluation_seeds < 10:
-        raise AssertionError(f"evaluation seeds: expected >= 30 (full) and >= 10 (quick), got "
-                             f"{full.evaluation_seeds} and {quick.evaluation_seeds}")  # fmt: skip
-
-
-check_protocol()
-
-
-def seed_sets(opts: FairOptions) -> tuple[list[int], list[int]]:
-    """``(tuning, evaluation)`` draw indices; disjoint by construction, and asserted."""
-    tuning = list(range(integer(opts.tuning_seeds, "tuning_seeds", lo=1,
-                                hi=EVALUATION_OFFSET)))  # fmt: skip
-    evaluation = list(range(EVALUATION_OFFSET, EVALUATION_OFFSET
-                            + integer(opts.evaluation_seeds, "evaluation_seeds", lo=2,
-                                      hi=EVALUATION_OFFSET)))  # fmt: skip
-    if set(tuning) & set(evaluation):  # the protocol's one invariant: never tune on a verdict
-        raise AssertionError("tuning and evaluation seeds overlap")
-    return tuning, evaluation
-
-
-def fair_scenarios(scenario: str) -> list[str]:
-    """The scenarios of a report's fair comparison: its file's ``report.fair``, else the
-    scenario itself and its companions."""
-    from fodesign.scenario import load_scenario
-
-    spec = load_scenario(scenario).report
-    return list(spec.fair) if spec.fair is not None else [scenario, *spec.companions]
-
-
-def tuned_from(folder: str | Path, scenarios: Sequence[str]) -> dict:
-    """``{(scenario, controller): file}`` of the tune files a report wrote (``tuned/``), to
-    evaluate them again without tuning; a missing file is an error naming ``--tuned``."""
-    from fodesign.errors import ScenarioError
-
-    base = Path(folder)
-    found = {}
-    for sc in scenarios:
-        for ctrl in compared():
-            path = base / Path(tune_file_name(sc, ctrl)).name
-            if not path.is_file():
-                path = base / tune_file_name(sc, ctrl)
-            if not path.is_file():
-                msg = f"expected a folder with {path.name} (a report's tuned/), got {str(folder)!r}"
-                raise ScenarioError("--tuned", msg)
-            found[(sc, ctrl)] = str(path)
-    return found
-
-
-def tune_file_name(scenario: str, controller: str) -> str:
-    """``tuned/<scenario>-<controller>.json``: where a report keeps its tune files."""
-    return f"tuned/{Path(scenario).stem}-{controller}.json"
-
-
-#: Package folder of the shipped tune files (``<scenario>-<controller>.json``, issue 21).
-SHIPPED = "tuned"
-#: How to make the shipped files again (their provenance records the exact command).
-REGENERATE = "python benchmarks/make_tuned.py"
-
-
-def shipped_path(scenario: str, controller: str):
-    """The shipped tune file of ``scenario`` and ``controller`` (a package resource)."""
-    from importlib import resources
-
-    return resources.files("fodesign").joinpath(SHIPPED, f"{Path(scenario).stem}-{controller}.json")
-
-
-def shipped_files(scenarios: Sequence[str]) -> dict:
-    """``{(scenario, controller): path}`` of the shipped tune files (``fodesign/tuned/``); a
-    missing one is an error naming ``--retune`` (tune afresh instead)."""
-    from fodesign.errors import ScenarioError
-
-    found = {}
-    for sc in scenarios:
-        for ctrl in compared():
-            path = shipped_path(sc, ctrl)
-            if not path.is_file():
-                raise ScenarioError("--retune", f"expected a shipped tune file fodesign/{SHIPPED}/"
-                                    f"{path.name} for {sc}, got none: run with --retune "
-                                    f"(or make it: {REGENERATE})")  # fmt: skip
-            found[(sc, ctrl)] = str(path)
-    return found
-
-
-#: How a verdict-stability record (``benchmarks/fair_stability.py``) labels
-#: ``outperforms_baselines`` read from its tests alone, the convergence gate lifted (a fixed 2B
-#: is never "converged" by the stopping rule).
-GATE_ASIDE = "tests only, convergence gate aside"
-
-
-def shipped_stability() -> dict | None:
-    """The shipped record of ``benchmarks/fair_stability.py`` (``tuned/stability.json``)."""
-    import json
-    from importlib import resources
-
-    f = resources.files("fodesign").joinpath(SHIPPED, "stability.json")
-    return json.loads(f.read_text(encoding="utf-8")) if f.is_file() else None
-
-
-def display_path(path: str | Path) -> str:
-    """A tune file's path as the report cites it (``fodesign/tuned/...`` for a shipped one)."""
-    p = Path(path)
-    return f"fodesign/{SHIPPED}/{p.name}" if p.parent.name == SHIPPED and (
-        p.parent.parent.name == "fodesign") else str(path)  # fmt: skip
-
-
-def check_tune_files(files: dict, opts: FairOptions, field: str | None = None) -> dict:
-    """Every file of ``{(scenario, controller): path}`` read once and checked before any
-    simulation: :func:`fodesign.tune.files.check_tune_file` (size, strict JSON, schema, slot,
-    seeds disjoint from ``opts``' evaluation seeds, gains), then the protocol (horizon, step)
-    and the formulation hash. Returns ``{(scenario, controller): content}``. An error names
-    ``field`` (``--tuned``) or, for a shipped file, the file itself."""
-    from fodesign.errors import ScenarioError, echo
-    from fodesign.tune import scenario_data
-    from fodesign.tune.files import check_tune_file
-
-    _, evaluation = seed_sets(opts)
-    n_state: dict[str, int] = {}
-    out = {}
-    for (sc, ctrl), path in files.items():
-        name = field or display_path(path)
-        if sc not in n_state:
-            data = scenario_data(sc)
-            n_state[sc] = int(data.get("n_state", len(data["followers"][0]["initial"])))
-        res = check_tune_file(str(path), name, scenario=sc, controller=ctrl,
-                              evaluation=evaluation, n_state=n_state[sc])  # fmt: skip
-        for key, want in (("horizon", opts.horizon), ("step", opts.step)):
-            if res.get(key, want) != want:
-                raise ScenarioError(name, f"expected a file tuned with {key} {want:g}, got "
-                                          f"{res[key]!r} in {echo(str(path))}")  # fmt: skip
-        want = formulation_sha256(sc, ctrl)
-        got = (res.get("provenance") or {}).get("formulation_sha256")
-        if got != want:
-            raise ScenarioError(name, f"expected formulation_sha256 {want[:12]}... of {sc} + "
-                                f"{ctrl} in {display_path(path)}, got "
-                                f"{(got or 'none')[:12]}...: the scenario or the law "
-                                f"changed since it was tuned; run with --retune or "
-                                f"{REGENERATE}")  # fmt: skip
-        out[(sc, ctrl)] = res
-    return out
-
-
-def tuning_converged(t: dict) -> bool:
-    """A tune result counts as converged when it says so and is not provisional."""
-    return t.get("converged") is True and not (t.get("provenance") or {}).get("provisional")
-
-
-def write_tune_files(fc: dict, folder: str | Path) -> list[Path]:
-    """Write the tune files of a ``fair_comparison`` dict under ``folder`` (their ``file``)."""
-    written = []
-    for per in fc["tuned"].values():
-        for res in per.values():
-            if not str(res.get("file", "")).startswith("tuned/"):
-                continue  # a reused file stays where it is
-            path = Path(folder) / res["file"]
-            write_json(path, json_ready({k: v for k, v in res.items() if k != "file"}))
-            written.append(path)
-    return written
 
 
 def _ablation_data(data: dict) -> dict:
@@ -336,98 +131,6 @@ def _nominal_run(data: dict, gains: dict, camp, seed: int, horizon: float, step:
     return simulate(sc, controller="symbolic", faults=True, t_end=horizon, step=step)
 
 
-def _per_seed(rows, metric: str) -> tuple[list, list]:
-    """``(values, blowup)`` in evaluation-seed order; an error row is a bug, not a result.
-
-    A metric that is undefined because the run never entered the band (the overshoot of an
-    error that never settles) is ``+inf``: worse than any value, like the settling time.
-    """
-    vals, blow = [], []
-    for r in rows:
-        if r["status"] == "error":
-            raise RuntimeError(f"evaluation case {r['case']} failed: {r['message']}")
-        b = r["status"] != "ok"
-        v = r.get(metric)
-        if not b and (v is None or math.isnan(float(v))) and _never_settled(r):
-            v = math.inf
-        vals.append(None if b or v is None or math.isnan(float(v)) else float(v))
-        blow.append(b)
-    return vals, blow
-
-
-def _samples(rows, metric: str) -> list:
-    """Per-seed values for the figures: null = blow-up, ``"inf"`` = never in the band."""
-    return ["inf" if v is not None and math.isinf(v) else v for v in _per_seed(rows, metric)[0]]
-
-
-def _never_settled(row: dict) -> bool:
-    s = row.get("settling_time")
-    return s is not None and math.isinf(float(s))
-
-
-def _test(a_rows, b_rows, metric: str) -> dict:
-    """Paired test of a against b on ``metric``, pairs where a value is undefined dropped."""
-    a, ba = _per_seed(a_rows, metric)
-    b, bb = _per_seed(b_rows, metric)
-    keep = [i for i in range(len(a)) if (a[i] is not None or ba[i])
-            and (b[i] is not None or bb[i])]  # fmt: skip
-    if len(keep) < 2:
-        return {"metric": metric, "p_value": None, "effect": None, "verdict": "undefined",
-                "n": len(keep)}  # fmt: skip
-    res = paired_test([a[i] for i in keep], [b[i] for i in keep],
-                      blowup_a=[ba[i] for i in keep], blowup_b=[bb[i] for i in keep])  # fmt: skip
-    ref = [b[i] for i in keep if b[i] is not None and math.isfinite(b[i])]
-    hl, med = res.get("median_difference"), float(np.median(ref)) if ref else None
-    rel = hl / abs(med) if hl is not None and med not in (None, 0.0) else None
-    return {"metric": metric, **res, "relative_difference": rel}
-
-
-def _summaries(rows, metrics) -> dict:
-    out = {}
-    for m in metrics:
-        vals, blow = _per_seed(rows, m)
-        defined = [v is not None or b for v, b in zip(vals, blow, strict=True)]
-        out[m] = summary(
-            [v for v, d in zip(vals, defined, strict=True) if d],
-            blowup=[b for b, d in zip(blow, defined, strict=True) if d],
-        )
-    return out
-
-
-def _material(t: dict) -> bool:
-    """A significant difference that is also at least :data:`MIN_RELATIVE` of the median."""
-    r = t.get("relative_difference")
-    return r is not None and abs(r) >= MIN_RELATIVE
-
-
-def it2_verdict(tests: list[dict]) -> dict:
-    """Does the IT2 basis measurably help? From the full law's tests against the type-1 basis
-    and no-fuzzy variants on :data:`PRIMARY` metrics: "measurably" means significant (p < 0.05)
-    *and* a Hodges--Lehmann difference of at least :data:`MIN_RELATIVE` of the variant's median
-    (a consistent 1e-5 difference is significant on 10 seeds but helps nobody)."""
-    rel = [t for t in tests if t["against"] in ("type1_basis", "no_fuzzy")
-           and t["metric"] in PRIMARY]  # fmt: skip
-    better = [t for t in rel if t["verdict"] == "outperforms" and _material(t)]
-    worse = [t for t in rel if t["verdict"] == "worse" and _material(t)]
-
-    def size(t: dict) -> str:
-        r = t.get("relative_difference")
-        return "" if r is None else f", difference {100 * r:+.2g} % of the variant's median"
-
-    detail = "; ".join(f"{t['metric']} vs {t['against']}: p = {t['p_value']:.3g}, effect "
-                       f"{t['effect']:+.2f}{size(t)} ({t['verdict']})"
-                       for t in rel if t.get("p_value") is not None)  # fmt: skip
-    if worse:
-        verdict = "the IT2 term measurably hurts"
-    elif any(t["against"] == "type1_basis" for t in better):
-        verdict = "the IT2 basis measurably helps"
-    elif better:
-        verdict = "a fuzzy term helps, but IT2 is not measurably better than type-1"
-    else:
-        verdict = "no measurable benefit of the IT2 term"
-    return {"verdict": verdict, "detail": detail}
-
-
 class _Progress:
     """Progress through the whole comparison: simulations done of the planned upper bound
     (every tuning at its max budget, every evaluation), with an ETA from the rate so far."""
@@ -465,23 +168,6 @@ class _Progress:
         return report
 
 
-def _tuned_record(res: dict, source: str) -> dict:
-    """A tune result with the issue-21 keys (an older file: unknown, so not converged)."""
-    out = dict(res)
-    out["source"] = source
-    out.setdefault("converged", False)
-    out.setdefault("stop_reason", "unknown (the file predates the stopping rule)")
-    out.setdefault("simulations", None)
-    out.setdefault("candidates", len(res.get("history") or []) or None)
-    out.setdefault("best_so_far", [])
-    prov = dict(out.get("provenance") or {})
-    prov.setdefault("command", None)
-    prov.setdefault("formulation_sha256", None)
-    prov.setdefault("versions", {})
-    out["provenance"] = prov
-    return out
-
-
 def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluation: list[int],
                    client, loaded: dict, out: Path | None, bar: _Progress,
                    fixed: dict, optimiser_seed: int | None, command: str) -> dict:  # fmt: skip
@@ -517,11 +203,11 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
                        step=opts.step, optimiser_seed=optimiser_seed, client=client,
                        progress=progress, command=command)  # fmt: skip
             bar.done = done0 + hi  # the plan counted the maximum
-            res = _tuned_record(res, "tuned") | {"file": tune_file_name(scenario, ctrl)}
+            res = tuned_record(res, "tuned") | {"file": tune_file_name(scenario, ctrl)}
             if out is not None:
                 write_json(out / res["file"], json_ready(res))
         else:
-            res = _tuned_record(src["content"], src["source"]) | {"file": src["file"]}
+            res = tuned_record(src["content"], src["source"]) | {"file": src["file"]}
         if set(res["tuning_seeds"]) & set(evaluation):
             raise AssertionError(f"{ctrl}: tuned on an evaluation seed")
         tuned[ctrl] = res
@@ -560,30 +246,6 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
     speed = (leader_speed(nominal.t, nominal.leaders, (min(TRANSIENT, opts.horizon / 2),
                                                         opts.horizon)))  # fmt: skip
     return {"tuned": tuned, "rows": rows, "ablations": abl, "leader_speed": speed}
-
-
-def _families(tests: list[dict], alpha: float) -> None:
-    """Holm--Bonferroni within each ``family`` (in place): ``p_holm`` beside ``p_value``, the
-    raw verdict kept as ``verdict_raw`` and ``verdict`` read from ``p_holm`` (issue 21)."""
-    groups: dict[str, list[dict]] = {}
-    for t in tests:
-        groups.setdefault(t["family"], []).append(t)
-    for members in groups.values():
-        for t, adj in zip(members, holm([t.get("p_value") for t in members]), strict=True):
-            t["p_holm"] = adj
-            t["verdict_raw"] = t.get("verdict")
-            t["verdict"] = "undefined" if adj is None else verdict(adj, t.get("effect"),
-                                                                    alpha=alpha)  # fmt: skip
-
-
-def family_of(test: dict) -> str:
-    """The family of tests a test belongs to (one claim each): ``outperforms_baselines:<sc>``
-    (Table 3's four metrics x the baselines), ``secondary:<sc>`` (the other metrics against the
-    baselines, no claim), ``ablation:<sc>:<variant>`` (every metric of one ablation)."""
-    sc, against = test["scenario"], test["against"]
-    if test.get("controller") == "full":
-        return f"ablation:{sc}:{against}"
-    return f"{'outperforms_baselines' if test['metric'] in TABLE3_METRICS else 'secondary'}:{sc}"
 
 
 def fair_comparison(
@@ -672,7 +334,7 @@ def fair_comparison(
         name = Path(sc).stem
         samples[name], blowups[name] = {}, {}
         for ctrl, rows in part["rows"].items():
-            for m, s in _summaries(rows, METRICS).items():
+            for m, s in summaries(rows, METRICS).items():
                 table.append(
                     {
                         "scenario": name,
@@ -682,7 +344,7 @@ def fair_comparison(
                         **s,
                     }
                 )
-            samples[name][ctrl] = {m: _samples(rows, m) for m in METRICS}
+            samples[name][ctrl] = {m: seed_samples(rows, m) for m in METRICS}
             blowups[name][ctrl] = float(np.mean([r["status"] != "ok" for r in rows]))
         first, *others = part["rows"]
         for other in others:
@@ -692,28 +354,28 @@ def fair_comparison(
                         "scenario": name,
                         "controller": first,
                         "against": other,
-                        **_test(part["rows"][first], part["rows"][other], m),
+                        **test_pair(part["rows"][first], part["rows"][other], m),
                     }
                 )
         full = part["ablations"]["full"]
         abl_tests = []
         for variant, rows in part["ablations"].items():
             entry = {"scenario": name, "variant": variant, "description": VARIANTS[variant],
-                     "metrics": _summaries(rows, METRICS), "tests": []}  # fmt: skip
+                     "metrics": summaries(rows, METRICS), "tests": []}  # fmt: skip
             if variant != "full":
                 entry["tests"] = [{"scenario": name, "controller": "full", "against": variant,
-                                   **_test(full, rows, m)} for m in METRICS]  # fmt: skip
+                                   **test_pair(full, rows, m)} for m in METRICS]  # fmt: skip
                 abl_tests += entry["tests"]
-                samples[name][variant] = {m: _samples(rows, m) for m in METRICS}
+                samples[name][variant] = {m: seed_samples(rows, m) for m in METRICS}
                 blowups[name][variant] = float(np.mean([r["status"] != "ok" for r in rows]))
             ablations.append(entry)
         for t in abl_tests:
             t["family"] = family_of(t)
-        _families(abl_tests, 0.05)
+        families(abl_tests, 0.05)
         part["it2"] = it2_verdict(abl_tests)
     for t in tests:
         t["family"] = family_of(t)
-    _families(tests, 0.05)
+    families(tests, 0.05)
     used = sorted({s for p in parts.values() for t in p["tuned"].values()
                    for s in t["tuning_seeds"]})  # fmt: skip
     if set(used) & set(evaluation):

@@ -15,6 +15,7 @@ from fodesign.symbolic.agents import (
     follower_plant,
     leader_dynamics,
 )
+from fodesign.symbolic.assembly import initial_adaptive
 from fodesign.symbolic.controller import (
     CONTROLLER_INPUTS,
     CONTROLLER_OUTPUTS,
@@ -35,7 +36,7 @@ from fodesign.symbolic.fuzzy import (
 )
 from fodesign.symbolic.latex import latex_equations
 from fodesign.symbolic.layout import ADAPTIVE_VARIABLES, Layout, Location, layout_of
-from fodesign.symbolic.network import NetworkModel, build_network, initial_adaptive
+from fodesign.symbolic.network import NetworkModel, build_network
 from fodesign.symbolic.summary import format_summary, model_summary
 
 __all__ = [

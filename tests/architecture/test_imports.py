@@ -52,15 +52,9 @@ def test_no_import_cycle_between_modules():
 
 #: Longest module, in lines.
 MAX_LINES = 500
-#: Temporary exceptions, each to be split by issue #22 (the typed results through the middle
-#: layer rewrite metrics, tune and fair; the sweep and network modules follow) -- a file may
-#: only shrink here: its entry is its length today.
-LONG_FILES = {
-    "fodesign/tune/__init__.py": 787,  # issue #22: typed tune results; the optimiser to a module
-    "fodesign/compare/fair.py": 736,  # issue #22: typed fair-comparison results
-    "fodesign/symbolic/network.py": 554,  # issue #22: not split yet
-    "codegen/embedded.py": 501,  # issue #22: not split yet
-}
+#: Exceptions to MAX_LINES, each naming its issue; a file may only shrink here (its entry is its
+#: length today). None today.
+LONG_FILES: dict[str, int] = {}
 
 
 def test_no_file_over_500_lines():

@@ -23,7 +23,7 @@ from codegen.generate import symbol_prefix
 from fodesign.cli import main as cli_main
 from fodesign.errors import ScenarioError
 from fodesign.symbolic import build_network, in_neighbors
-from fodesign.symbolic.network import initial_adaptive
+from fodesign.symbolic.assembly import initial_adaptive
 from tests.codegen.support import OK, load_embedded, make, max_rel_diff
 
 fmpy = pytest.importorskip("fmpy", reason="fmpy is a test dependency (pip install -e .[test])")

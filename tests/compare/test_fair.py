@@ -53,7 +53,7 @@ def test_the_issue_minimum_seed_counts():
 
 
 def test_every_test_carries_its_family_and_holm_p():
-    from fodesign.compare.fair import _families, family_of
+    from fodesign.compare.judge import families, family_of
 
     tests = [{"scenario": "s", "controller": "symbolic", "against": a, "metric": m,
               "p_value": p, "effect": 0.5, "verdict": "outperforms"}
@@ -67,7 +67,7 @@ def test_every_test_carries_its_family_and_holm_p():
     want = ["secondary:s", "outperforms_baselines:s", "outperforms_baselines:s",
             "ablation:s:no_sign"]  # fmt: skip
     assert [t["family"] for t in tests] == want
-    _families(tests, 0.05)
+    families(tests, 0.05)
     # families adjust separately: {0.01} alone, {0.02, 0.03} -> 0.04, 0.04, {0.04} alone
     assert [t["p_holm"] for t in tests] == pytest.approx([0.01, 0.04, 0.04, 0.04])
 

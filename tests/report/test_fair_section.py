@@ -12,7 +12,7 @@ import jsonschema
 import numpy as np
 import pytest
 
-from fodesign.compare.fair import _families, family_of
+from fodesign.compare.judge import families, family_of
 from fodesign.compare.stats import paired_test, summary
 from fodesign.document import Document
 from fodesign.document.html import render_html
@@ -67,14 +67,14 @@ def _fair(*, pid_wins_overshoot: bool) -> dict:
                                     blowup_b=None)} for m in METRICS]  # fmt: skip
         for t in abl_tests:
             t["family"] = family_of(t)
-        _families(abl_tests, 0.05)
+        families(abl_tests, 0.05)
         ablations.append({"scenario": sc, "variant": "no_fuzzy",
                           "description": "gamma5 = gamma6 = 0 (fuzzy term off)",
                           "metrics": {m: summary(s["no_fuzzy"][m], blowup=None)
                                       for m in METRICS}, "tests": abl_tests})  # fmt: skip
     for t in tests:
         t["family"] = family_of(t)
-    _families(tests, 0.05)
+    families(tests, 0.05)
     tuned = {sc: {c: {"gains": {"baselines.pid.kp": 1.7, "baselines.pid.ki": [0.1, 0.2, 0.3]},
                       "objective": "ITAE + 0.01 effort", "objective_initial": 9.5,
                       "objective_final": 1.25, "budget": 40, "tuning_seeds": TUNE,
@@ -322,7 +322,7 @@ def test_outperforms_reads_the_holm_adjusted_p_values(repaired):
     # two raw p just under alpha are no win once adjusted: the larger two of six get 2 p
     for t in fam[:2]:
         t["p_value"], t["effect"] = 0.04, 0.5
-    _families(fam, 0.05)
+    families(fam, 0.05)
     assert [t["p_holm"] for t in fam[:2]] == pytest.approx([0.08, 0.08])
     assert {t["verdict"] for t in fam[:2]} == {"no significant difference"}
     assert {t["verdict_raw"] for t in fam[:2]} == {"outperforms"}

@@ -102,7 +102,7 @@ def test_report_refuses_a_stale_shipped_file_naming_it(tmp_path, capsys, monkeyp
     folder.parent.mkdir()
     _copy_shipped(folder)
     _stale(folder / "repaired-symbolic.json")
-    monkeypatch.setattr("fodesign.compare.fair.shipped_path",
+    monkeypatch.setattr("fodesign.compare.tune_files.shipped_path",
                         lambda sc, ctrl: folder / f"{sc}-{ctrl}.json")  # fmt: skip
     out = tmp_path / "r"
     code = main(["report", "--quick", "-q", "--out", str(out)])

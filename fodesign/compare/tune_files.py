@@ -1,0 +1,164 @@
+"""The fair comparison's tune files: where a report keeps them, the shipped ones
+(``fodesign/tuned/``), reading and checking them before any simulation, writing them."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from fodesign.atomic import write_json
+from fodesign.compare.protocol import FairOptions, compared, seed_sets
+from fodesign.tune import formulation_sha256, json_ready
+
+__all__ = [
+    "GATE_ASIDE", "REGENERATE", "SHIPPED", "check_tune_files", "display_path", "shipped_files",
+    "shipped_path", "shipped_stability", "tune_file_name", "tuned_from", "tuned_record",
+    "tuning_converged", "write_tune_files",
+]  # fmt: skip
+
+
+def tuned_from(folder: str | Path, scenarios: Sequence[str]) -> dict:
+    """``{(scenario, controller): file}`` of the tune files a report wrote (``tuned/``), to
+    evaluate them again without tuning; a missing file is an error naming ``--tuned``."""
+    from fodesign.errors import ScenarioError
+
+    base = Path(folder)
+    found = {}
+    for sc in scenarios:
+        for ctrl in compared():
+            path = base / Path(tune_file_name(sc, ctrl)).name
+            if not path.is_file():
+                path = base / tune_file_name(sc, ctrl)
+            if not path.is_file():
+                msg = f"expected a folder with {path.name} (a report's tuned/), got {str(folder)!r}"
+                raise ScenarioError("--tuned", msg)
+            found[(sc, ctrl)] = str(path)
+    return found
+
+
+def tune_file_name(scenario: str, controller: str) -> str:
+    """``tuned/<scenario>-<controller>.json``: where a report keeps its tune files."""
+    return f"tuned/{Path(scenario).stem}-{controller}.json"
+
+
+#: Package folder of the shipped tune files (``<scenario>-<controller>.json``, issue 21).
+SHIPPED = "tuned"
+#: How to make the shipped files again (their provenance records the exact command).
+REGENERATE = "python benchmarks/make_tuned.py"
+
+
+def shipped_path(scenario: str, controller: str):
+    """The shipped tune file of ``scenario`` and ``controller`` (a package resource)."""
+    from importlib import resources
+
+    return resources.files("fodesign").joinpath(SHIPPED, f"{Path(scenario).stem}-{controller}.json")
+
+
+def shipped_files(scenarios: Sequence[str]) -> dict:
+    """``{(scenario, controller): path}`` of the shipped tune files (``fodesign/tuned/``); a
+    missing one is an error naming ``--retune`` (tune afresh instead)."""
+    from fodesign.errors import ScenarioError
+
+    found = {}
+    for sc in scenarios:
+        for ctrl in compared():
+            path = shipped_path(sc, ctrl)
+            if not path.is_file():
+                raise ScenarioError("--retune", f"expected a shipped tune file fodesign/{SHIPPED}/"
+                                    f"{path.name} for {sc}, got none: run with --retune "
+                                    f"(or make it: {REGENERATE})")  # fmt: skip
+            found[(sc, ctrl)] = str(path)
+    return found
+
+
+#: How a verdict-stability record (``benchmarks/fair_stability.py``) labels
+#: ``outperforms_baselines`` read from its tests alone, the convergence gate lifted (a fixed 2B
+#: is never "converged" by the stopping rule).
+GATE_ASIDE = "tests only, convergence gate aside"
+
+
+def shipped_stability() -> dict | None:
+    """The shipped record of ``benchmarks/fair_stability.py`` (``tuned/stability.json``)."""
+    import json
+    from importlib import resources
+
+    f = resources.files("fodesign").joinpath(SHIPPED, "stability.json")
+    return json.loads(f.read_text(encoding="utf-8")) if f.is_file() else None
+
+
+def display_path(path: str | Path) -> str:
+    """A tune file's path as the report cites it (``fodesign/tuned/...`` for a shipped one)."""
+    p = Path(path)
+    return f"fodesign/{SHIPPED}/{p.name}" if p.parent.name == SHIPPED and (
+        p.parent.parent.name == "fodesign") else str(path)  # fmt: skip
+
+
+def check_tune_files(files: dict, opts: FairOptions, field: str | None = None) -> dict:
+    """Every file of ``{(scenario, controller): path}`` read once and checked before any
+    simulation: :func:`fodesign.tune.files.check_tune_file` (size, strict JSON, schema, slot,
+    seeds disjoint from ``opts``' evaluation seeds, gains), then the protocol (horizon, step)
+    and the formulation hash. Returns ``{(scenario, controller): content}``. An error names
+    ``field`` (``--tuned``) or, for a shipped file, the file itself."""
+    from fodesign.errors import ScenarioError, echo
+    from fodesign.tune import scenario_data
+    from fodesign.tune.files import check_tune_file
+
+    _, evaluation = seed_sets(opts)
+    n_state: dict[str, int] = {}
+    out = {}
+    for (sc, ctrl), path in files.items():
+        name = field or display_path(path)
+        if sc not in n_state:
+            data = scenario_data(sc)
+            n_state[sc] = int(data.get("n_state", len(data["followers"][0]["initial"])))
+        res = check_tune_file(str(path), name, scenario=sc, controller=ctrl,
+                              evaluation=evaluation, n_state=n_state[sc])  # fmt: skip
+        for key, want in (("horizon", opts.horizon), ("step", opts.step)):
+            if res.get(key, want) != want:
+                raise ScenarioError(name, f"expected a file tuned with {key} {want:g}, got "
+                                          f"{res[key]!r} in {echo(str(path))}")  # fmt: skip
+        want = formulation_sha256(sc, ctrl)
+        got = (res.get("provenance") or {}).get("formulation_sha256")
+        if got != want:
+            raise ScenarioError(name, f"expected formulation_sha256 {want[:12]}... of {sc} + "
+                                f"{ctrl} in {display_path(path)}, got "
+                                f"{(got or 'none')[:12]}...: the scenario or the law "
+                                f"changed since it was tuned; run with --retune or "
+                                f"{REGENERATE}")  # fmt: skip
+        out[(sc, ctrl)] = res
+    return out
+
+
+def tuning_converged(t: dict) -> bool:
+    """A tune result counts as converged when it says so and is not provisional."""
+    return t.get("converged") is True and not (t.get("provenance") or {}).get("provisional")
+
+
+def write_tune_files(fc: dict, folder: str | Path) -> list[Path]:
+    """Write the tune files of a ``fair_comparison`` dict under ``folder`` (their ``file``)."""
+    written = []
+    for per in fc["tuned"].values():
+        for res in per.values():
+            if not str(res.get("file", "")).startswith("tuned/"):
+                continue  # a reused file stays where it is
+            path = Path(folder) / res["file"]
+            write_json(path, json_ready({k: v for k, v in res.items() if k != "file"}))
+            written.append(path)
+    return written
+
+
+def tuned_record(res: dict, source: str) -> dict:
+    """A tune result with the issue-21 keys (an older file: unknown, so not converged)."""
+    out = dict(res)
+    out["source"] = source
+    out.setdefault("converged", False)
+    out.setdefault("stop_reason", "unknown (the file predates the stopping rule)")
+    out.setdefault("simulations", None)
+    out.setdefault("candidates", len(res.get("history") or []) or None)
+    out.setdefault("best_so_far", [])
+    prov = dict(out.get("provenance") or {})
+    prov.setdefault("command", None)
+    prov.setdefault("formulation_sha256", None)
+    prov.setdefault("versions", {})
+    out["provenance"] = prov
+    return out
