@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from fodesign.metrics import BAND, TRANSIENT
+from fodesign.sweep.columns import OUTCOME, RUN
 from fodesign.sweep.draw import base_data, case_at
 from fodesign.sweep.spec import METRICS, Campaign
 
@@ -121,16 +122,14 @@ def case_row(
     :data:`~fodesign.sweep.spec.METRICS` (``metrics``: the JSON record of
     :class:`~fodesign.metrics.RunMetrics`, None is NaN; all NaN without it), timings,
     the variant's hash and the loop that ran. The defaults are the row of a case that has not
-    run (``status: error``).
+    run (``status: error``). The columns and their order are :mod:`fodesign.sweep.columns`'
+    (each keyword but ``metrics`` is the column of its name).
     """
+    given = locals()  # the keyword arguments, named as the columns they fill
     measured = {k: _float(metrics[k]) if metrics is not None else math.nan for k in METRICS}
-    return {"case": job.index, "draw": job.draw, "seed": job.options.seed, **job.columns,
-            "status": status, "message": message, "success": success,
-            "blowup_time": blowup_time, "blowup_agent": blowup_agent,
-            "blowup_variable": blowup_variable, "t_last": t_last, **measured,
-            "wall_s": wall_s, "solver_s": solver_s, "scenario_sha256": scenario_sha256,
-            "engine": engine, "engine_key": engine_key, "engine_compiled": engine_compiled,
-            "model_built": model_built}  # fmt: skip
+    index = {"case": job.index, "draw": job.draw, "seed": job.options.seed}
+    return {**index, **job.columns, **{k: given[k] for k in OUTCOME}, **measured,
+            **{k: given[k] for k in RUN}}  # fmt: skip
 
 
 def _float(x: object) -> float:

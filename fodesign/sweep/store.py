@@ -20,6 +20,7 @@ import pandas as pd
 
 from fodesign.atomic import write_bytes, write_text
 from fodesign.errors import OutputPathError
+from fodesign.sweep.columns import BOOLS, INTS, NUMBERS, TEXT
 
 CASE_FILE = re.compile(r"^case-(\d{6,})\.json$")
 _NONFINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
@@ -69,7 +70,7 @@ class CaseStore:
         row = doc.get("row")
         if not isinstance(row, dict):
             return None
-        row = {k: _NONFINITE.get(v, v) if isinstance(v, str) and k not in _TEXT else v
+        row = {k: _NONFINITE.get(v, v) if isinstance(v, str) and k not in TEXT else v
                for k, v in row.items()}  # fmt: skip
         return row if _valid_row(row) else None
 
@@ -111,16 +112,8 @@ class CaseStore:
         return df
 
 
-#: Yes/no columns (JSON true/false in the case files).
-_BOOLS = ("success", "engine_compiled", "model_built")
-#: Columns that hold text even when it reads "inf" or "nan" (messages, names).
-_TEXT = {"status", "message", "blowup_agent", "blowup_variable", "scenario_sha256", "engine",
-         "engine_key"}  # fmt: skip
 #: Largest case file read back (a row is ~2 KB): anything larger was not written by a sweep.
 MAX_CASE_BYTES = 1 << 20
-#: Typed columns of a stored row (checked after the non-finite strings are restored).
-_INTS = ("case", "draw", "seed")
-_NUMBERS = ("blowup_time", "t_last", "wall_s", "solver_s")
 
 
 def _valid_row(row: dict) -> bool:
@@ -140,10 +133,10 @@ def _valid_row(row: dict) -> bool:
         integer(row.get("case"))
         and row["case"] >= 0
         and row.get("status") in STATUSES
-        and all(integer(row[k]) for k in _INTS if k in row)
+        and all(integer(row[k]) for k in INTS if k in row)
         and isinstance(row.get("success", False), bool)
-        and all(isinstance(row[k], str) for k in _TEXT if k in row)
-        and all(number(row[k]) for k in (*_NUMBERS, *METRICS) if k in row)
+        and all(isinstance(row[k], str) for k in TEXT if k in row)
+        and all(number(row[k]) for k in (*NUMBERS, *METRICS) if k in row)
     )
 
 
@@ -161,11 +154,11 @@ def frame(rows: list[dict]) -> pd.DataFrame:
     df = df.sort_values(order, kind="stable").reset_index(drop=True)
     for col in df.columns:
         vals = df[col]
-        if col in ("case", "draw", "seed", "variant"):
+        if col in (*INTS, "variant"):
             df[col] = vals.astype("int64")
-        elif col in _BOOLS:
+        elif col in BOOLS:
             df[col] = vals.fillna(False).astype(bool)
-        elif col in _TEXT:
+        elif col in TEXT:
             df[col] = vals.fillna("").astype(str)
         elif all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals):
             df[col] = vals.astype(float)

@@ -93,3 +93,20 @@ def test_a_job_runs_on_an_in_process_client(tmp_path):
     pd.testing.assert_frame_equal(frame([there]).drop(columns=list(how)),
                                   frame([here]).drop(columns=list(how)))  # fmt: skip
     assert here["engine"] == "python" and here["t_last"] == pytest.approx(0.02)
+
+
+def test_row_columns_are_the_declared_ones_of_their_type(camp):
+    from fodesign.sweep import columns
+
+    job = jobs(camp, [1])[0]
+    row = case_row(job, status="ok", metrics=dict.fromkeys(METRICS, 2.0))
+    declared = {**columns.INDEX, **columns.OUTCOME, **columns.RUN}
+    assert [k for k in row if k in declared] == list(declared)  # one order
+    assert [k for k in row if k not in declared and k not in job.columns] == list(METRICS)
+    for k, kind in declared.items():
+        assert type(row[k]) is kind, k  # the store types its columns from these
+    # every keyword of case_row but ``metrics`` fills the column of its name
+    import inspect
+
+    kw = [p for p in inspect.signature(case_row).parameters if p not in ("job", "metrics")]
+    assert sorted(kw) == sorted([*columns.OUTCOME, *columns.RUN])
