@@ -194,7 +194,7 @@ def section_large(q: int, t_end: float) -> None:
     t0 = time.perf_counter()
     tr = fodesign.simulate(sc, t_end=t_end, history="soe", engine="c", save_every=100)
     wall = time.perf_counter() - t0
-    st = tr.options["solver_stats"]
+    st = tr.options.solver_stats.as_dict()
     steps, dim = int(st["steps"]), tr.y.shape[1]
     K = int(st.get("soe_modes", 0))
     B = 8  # soe_history.LOCAL: steps of exact weights, the ring's half

@@ -184,10 +184,10 @@ def bench_loop(t_end: float) -> None:
     runs = {k: fodesign.simulate(sc, t_end=t_end, history=h, save_every=every, engine=e)
             for k, (h, e) in kinds.items()}  # fmt: skip
     a, b = runs["soe/c"], runs["fft"]
-    assert np.array_equal(a.t, b.t) and a.options["solver_stats"]["engine"] == "c"
+    assert np.array_equal(a.t, b.t) and a.options.solver_stats.engine == "c"
     rel = float(np.abs(a.y - b.y).max() / np.abs(b.y).max())
     loops = float(np.abs(a.y - runs["soe/python"].y).max() / np.abs(b.y).max())
-    st = a.options["solver_stats"]
+    st = a.options.solver_stats.as_dict()
     walls = "   ".join(f"{k} {r.wall_time:6.2f} s" for k, r in runs.items())
     print(f"{walls}   (K={st['soe_modes']})")
     print(
@@ -290,7 +290,7 @@ def _big_child(q: int, t_end: float) -> None:
     tr = sp.run(sc, t_end=t_end, history="soe", save_every=max(1, int(round(t_end / H / 100))))
     with open("/proc/self/status") as fh:
         rss = next(int(line.split()[1]) for line in fh if line.startswith("VmHWM:"))
-    steps = tr.options["solver_stats"]["steps"]
+    steps = tr.options.solver_stats.steps
     print(json.dumps({"rss_kib": rss, "wall": tr.wall_time, "total": time.perf_counter() - t0,
                       "steps": steps, "states": int(tr.y.shape[1]), "split": sp.per_step(steps),
                       "ok": tr.blowup is None}))  # fmt: skip

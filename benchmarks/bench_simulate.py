@@ -84,7 +84,7 @@ def run(label, scenario, repeat=1, **kw):
         walls.append(tr.wall_time)
         cpus.append(time.process_time() - c0)
         totals.append(total)
-    st = tr.options["solver_stats"]
+    st = tr.options.solver_stats.as_dict()
     status = "finite" if tr.blowup is None else tr.blowup.message
     wall = float(np.median(walls))
     more = (
@@ -263,7 +263,7 @@ def main() -> None:
 
     fodesign.simulate(sc, t_end=0.01)  # warm-up
     tr, wall = run(f"symbolic pece T={args.t_end:g}", sc, repeat=args.repeat)
-    evals = tr.options["solver_stats"]["f_evals"]
+    evals = tr.options.solver_stats.f_evals
     print(
         f"  ~{per_call * evals:.2f} s of it inside the CasADi rhs ({evals} calls), the rest is "
         "the solver (history sums, delay interpolation, distributed-delay integral)"

@@ -224,7 +224,7 @@ def table(rows) -> None:
         u = np.abs(tr.controls)
         late = u[tr.t >= 5.0].max() if (tr.t >= 5.0).any() else math.nan
         lead = tr.leaders[-1]
-        clipped = tr.options["solver_stats"].get("window_policy_applied", 0)
+        clipped = tr.options.solver_stats.as_dict().get("window_policy_applied", 0)
         late_t = tr.t >= 5.0
         rmse5 = (
             float(np.sqrt(np.mean(tr.containment_error[late_t] ** 2))) if late_t.any() else math.nan

@@ -44,7 +44,7 @@ def main() -> None:
             if isinstance(v, float) and isinstance(w, float) and math.isfinite(v) and w != 0:
                 if abs(v - w) / abs(w) > worst:
                     worst, which = abs(v - w) / abs(w), k
-        print(f"{sc.name}, faults {faults}: soe/{a.options['solver_stats']['engine']} "
+        print(f"{sc.name}, faults {faults}: soe/{a.options.solver_stats.engine} "
               f"{ta:.1f} s, fft/python {tb:.1f} s ({tb / ta:.1f}x); max|dy|/max|y| {dy:.2e}; "
               f"worst metric {worst:.2e} relative ({which})")  # fmt: skip
 

@@ -92,9 +92,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     lay = traj.layout
     final = hull_distance(traj.followers[-1], traj.leaders[-1])
     print(
-        f"{scenario.name}: {traj.controller} controller, {traj.options['method']}, "
-        f"history {traj.options['history']} ({traj.options['solver_stats']['engine']} loop), "
-        f"h = {traj.options['step']:g} s{_shortened(step, traj.options['step'], t_end)}, "
+        f"{scenario.name}: {traj.controller} controller, {traj.options.method}, "
+        f"history {traj.options.history} ({traj.options.solver_stats.engine} loop), "
+        f"h = {traj.options.step:g} s{_shortened(step, traj.options.step, t_end)}, "
         f"t = {traj.t[-1]:g} of {t_end:g} s, wall {traj.wall_time:.2f} s"
     )
     if len(final) <= 12:

@@ -185,6 +185,6 @@ def trajectory_metrics(
         seg = t < b  # the clearance belongs to the next segment
         onset = settling_time(t[seg], worst[seg], band, start=a)
         clear = settling_time(t, worst, band, start=b) if b < t[-1] else None
-    return RunMetrics.extend(m, save_every=int(traj.options.get("save_every", 1)),
+    return RunMetrics.extend(m, save_every=int(traj.options.save_every),
                              rejection_onset=onset, rejection_clearance=clear,
                              observer=observer_metrics(traj, band, hull_weights))  # fmt: skip

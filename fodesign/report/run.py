@@ -128,6 +128,7 @@ def execute(
         beta = None if traj.beta is None else [float(b) for b in traj.beta[-1]]
         measured = {**metrics.as_dict(), "state_range": _state_range(traj), "beta_final": beta}
     traj = _thin(traj, max(1, math.ceil(len(traj.t) / max_samples)))
+    stats = traj.options.solver_stats
     record = {
         "key": spec.key,
         "scenario": sc.name,
@@ -137,10 +138,10 @@ def execute(
         if spec.faults
         else None,
         "t_end": spec.t_end,
-        "step": float(traj.options["step"]),
-        "method": traj.options["method"],
-        "history": str(traj.options["solver_stats"].get("history", traj.options["history"])),
-        "engine": str(traj.options["solver_stats"].get("engine", "python")),
+        "step": float(traj.options.step),
+        "method": traj.options.method,
+        "history": str(stats.history if stats.was_reported("history") else traj.options.history),
+        "engine": str(stats.engine),
         "t_last": float(traj.t[-1]),
         "completed": traj.blowup is None,
         "blowup": None

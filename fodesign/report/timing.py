@@ -383,7 +383,8 @@ def _time_size(sc: Scenario, t_end: float, start: float, repeats: int, engine: s
         if k == 0:  # the trajectory is the same every time: its quality once, on every step
             out["done"] = tr.blowup is None
             out["grid"] = seen[0]
-            out["modes"] = tr.options["solver_stats"].get("soe_modes")
+            stats = tr.options.solver_stats
+            out["modes"] = stats.soe_modes if stats.was_reported("soe_modes") else None
             out["rmse"] = stream.value() if out["done"] else None
         total = time.perf_counter() - t0
         out["wall"] = min(out["wall"], float(tr.wall_time))

@@ -10,6 +10,8 @@ One job per module:
 - :mod:`~fodesign.simulation.casadi_call`: buffered and mapped CasADi calls;
 - :mod:`~fodesign.simulation.result`: :class:`Trajectory`, :class:`BlowUpRecord`, save and
   :func:`load_trajectory`;
+- :mod:`~fodesign.simulation.record`: a run's options and solver counters
+  (:class:`TrajectoryOptions`, :class:`SolverStats`);
 - :mod:`~fodesign.simulation.adaptive`: :func:`adaptive_final`, a run's final adaptive states
   as ``controller.initial`` data;
 - :mod:`~fodesign.simulation.diagnosis`: which plant term drove a blow-up;
@@ -29,7 +31,7 @@ _EXPORTS = {
     "casadi_controller": "casadi_call", "simulate": "driver", "text_progress": "progress",
     "Estimate": "resources", "estimate_run": "resources", "BlowUpRecord": "result",
     "Trajectory": "result", "load_trajectory": "result", "adaptive_final": "adaptive",
-    "containment_rows": "result",
+    "containment_rows": "result", "SolverStats": "record", "TrajectoryOptions": "record",
 }  # fmt: skip
 
 __all__ = sorted(_EXPORTS)

@@ -50,6 +50,7 @@ from fodesign.options import choice, integer, number, positive
 from fodesign.scenario.model import Scenario
 from fodesign.simulation.controllers import Callables, build_loop, resolve_controller
 from fodesign.simulation.diagnosis import blowup_record
+from fodesign.simulation.record import TrajectoryOptions
 from fodesign.simulation.resources import (
     ANNOUNCE_AFTER,
     check_memory,
@@ -129,14 +130,14 @@ def simulate(
         compiles it to C for ``history="soe"`` with ``pece`` when the loop's right-hand side
         is a CasADi Function (the symbolic controller and the baselines; cached per
         formulation), ``"python"``, or ``"c"`` (refused when it does not apply).
-        ``trajectory.options["solver_stats"]["engine"]`` says which ran.
+        ``trajectory.options.solver_stats.engine`` says which ran.
     observe : callable, optional
         ``observe(t, Y)`` gets every solver step in order, in blocks (``Y`` (k, size): rows
         of the network layout, reused after the call), whatever ``save_every`` keeps -- a
         metric on the full grid without keeping every row (e.g. with
         :func:`containment_rows` and :class:`fodesign.metrics.RmseStream`). Its time is not
         part of ``wall_time``, nor is building the compiled loop
-        (``solver_stats["engine_build_seconds"]``: generate, compile or load, once per
+        (``solver_stats.engine_build_seconds``: generate, compile or load, once per
         formulation).
 
     Returns
@@ -199,10 +200,9 @@ def simulate(
             raise _start_error(loop) from None
         wall = time.perf_counter() - t0 - sol.stats.get("observe_seconds", 0.0)
         wall -= sol.stats.get("engine_build_seconds", 0.0)
-    options["solver_stats"] = {k: v for k, v in sol.stats.items()
-                               if isinstance(v, int | float | str)}  # fmt: skip
+    options["solver_stats"] = sol.stats  # its numbers and text (SolverStats.from_mapping)
     options["solver_save_every"] = solver_every
-    return _trajectory(scenario, loop, sol, name, options, wall)
+    return _trajectory(scenario, loop, sol, name, TrajectoryOptions.from_dict(options), wall)
 
 
 def _options(sim, *, t_end, step, method, correctors, window_policy, save_every, faults,
@@ -288,32 +288,30 @@ def _check_size(scenario: Scenario, opt: dict, limit: float, progress, compiled:
     return history
 
 
-def _trajectory(scenario, loop, sol, name, options, wall) -> Trajectory:
+def _trajectory(scenario, loop, sol, name, options: TrajectoryOptions, wall) -> Trajectory:
     T = len(sol.t)
-    every = options["save_every"] if options["solver_save_every"] == 1 else 1  # solver thinned
+    every = options.save_every if options.solver_save_every == 1 else 1  # solver thinned
     keep = np.arange(0, T, every)
     if keep[-1] != T - 1:
         keep = np.append(keep, T - 1)
     t_s, Y_s = sol.t[keep], sol.y[keep]
     with np.errstate(all="ignore"):
-        U = loop.controls_fast(t_s, Y_s, compiled=sol.stats.get("engine") == "c")
+        U = loop.controls_fast(t_s, Y_s, compiled=options.solver_stats.engine == "c")
     lay = layout_of(scenario)
     obs_err = None
     # the Laplacian of the mode active at each saved time; no observer in the loop for a
     # baseline or with ideal leader information (Ytil := 0 there)
-    if "baseline" not in loop.options and scenario.controller.leader_info == "observer":
-        obs_err = observer_error_norm(
-            scenario, t_s, Y_s, step=options["step"], t_end=options["t_end"]
-        )
+    if options.proposed and scenario.controller.leader_info == "observer":
+        obs_err = observer_error_norm(scenario, t_s, Y_s, step=options.step, t_end=options.t_end)
     blow = None
     if sol.blowup is not None:
         model = (
             loop.model
             if loop.model is not None
-            else build_network(scenario, faults=options["faults"])
+            else build_network(scenario, faults=bool(options.faults))
         )
         blow = blowup_record(
-            scenario, model, loop.locate, sol.blowup, sol.t, sol.y, U, options["window_policy"]
+            scenario, model, loop.locate, sol.blowup, sol.t, sol.y, U, options.window_policy
         )
     return Trajectory(
         t=t_s, y=Y_s, layout=lay, controller=name, controls=U, observer_error=obs_err,

@@ -18,10 +18,14 @@ import numpy as np
 
 from fodesign.atomic import write_bytes
 from fodesign.scenario.model import Scenario
+from fodesign.simulation.record import SolverStats, TrajectoryOptions
 from fodesign.symbolic.network import Layout
 from fodesign.versions import package_versions
 
-__all__ = ["BlowUpRecord", "TRAJECTORY_FORMAT", "Trajectory", "load_trajectory"]
+__all__ = [
+    "BlowUpRecord", "SolverStats", "TRAJECTORY_FORMAT", "Trajectory", "TrajectoryOptions",
+    "load_trajectory",
+]  # fmt: skip
 
 TRAJECTORY_FORMAT = 1
 
@@ -78,7 +82,7 @@ class Trajectory:
     Attributes
     ----------
     t : ndarray (T,)
-        Saved times (every ``options["save_every"]``-th step and the last one computed).
+        Saved times (every ``options.save_every``-th step and the last one computed).
     y : ndarray (T, dim)
         States. Columns ``[0, layout.n_physical)`` are plants and leaders in the
         :class:`~fodesign.symbolic.Layout` of the symbolic network. For the proposed controller
@@ -96,11 +100,12 @@ class Trajectory:
         ``||Ytil(t)||`` of (13), ``Ytil = (Omega_1 x I) Upsilon + (Omega_2 x I) v``; None for a
         baseline (no observer).
     blowup : BlowUpRecord or None
-    options : dict
-        Solver and controller options of the run.
+    options : TrajectoryOptions
+        Solver and controller options of the run and the solver's counters
+        (``options.solver_stats``, a :class:`SolverStats`).
     wall_time : float
         Seconds spent in the solver's time loop (building the model and the compiled loop
-        excluded: ``options["solver_stats"]["engine_build_seconds"]``).
+        excluded: ``options.solver_stats.engine_build_seconds``).
     scenario : Scenario or None
         The scenario (rebuilt from its source text by :func:`load_trajectory`).
     state_names : tuple of str
@@ -114,7 +119,7 @@ class Trajectory:
     controls: np.ndarray
     observer_error: np.ndarray | None
     blowup: BlowUpRecord | None
-    options: dict
+    options: TrajectoryOptions
     wall_time: float
     scenario: Scenario | None = field(default=None, repr=False)
     state_names: tuple[str, ...] = ()
@@ -130,16 +135,16 @@ class Trajectory:
     # -- views ---------------------------------------------------------------------------------
     @property
     def faults(self) -> bool | None:
-        """Whether the run applied the scenario's actuator faults (4) (``options["faults"]``;
+        """Whether the run applied the scenario's actuator faults (4) (``options.faults``;
         None for a record that does not say)."""
-        f = self.options.get("faults")
+        f = self.options.faults
         return f if isinstance(f, bool) else None
 
     @property
     def proposed(self) -> bool:
         """True for the paper's controller (observer and adaptive states in ``y``); False for a
-        baseline (its run records ``options["baseline"]``; it may have no states at all)."""
-        return "baseline" not in self.options
+        baseline (its run records ``options.baseline``; it may have no states at all)."""
+        return self.options.proposed
 
     @property
     def followers(self) -> np.ndarray:
@@ -237,7 +242,7 @@ class Trajectory:
             {
                 "format": TRAJECTORY_FORMAT,
                 "controller": self.controller,
-                "options": self.options,
+                "options": self.options.as_dict(),
                 "wall_time": self.wall_time,
                 "layout": _layout_dict(self.layout),
                 "state_names": list(self.state_names),
@@ -258,7 +263,7 @@ class Trajectory:
         return html_table("Trajectory", [
             ("controller", self.controller), ("scenario", "—" if sc is None else sc.name),
             ("rows x states", f"{len(self.t)} x {self.y.shape[1]}"),
-            ("t", f"[0, {float(self.t[-1]):g}] s, h = {self.options.get('step', '?')}"),
+            ("t", f"[0, {float(self.t[-1]):g}] s, h = {self.options.step or '?'}"),
             ("faults", {True: "on", False: "off", None: "not recorded"}[self.faults]),
             ("outcome", end), ("solver wall time", f"{self.wall_time:.3g} s"),
         ])  # fmt: skip
@@ -340,7 +345,7 @@ def load_trajectory(path: str | Path) -> Trajectory:
         )  # fmt: skip
     return Trajectory(
         t=t, y=y, layout=layout, controller=meta["controller"], controls=controls,
-        observer_error=obs_err, blowup=blow, options=meta["options"],
+        observer_error=obs_err, blowup=blow, options=TrajectoryOptions.from_dict(meta["options"]),
         wall_time=meta["wall_time"], scenario=scenario, state_names=tuple(meta["state_names"]),
     )  # fmt: skip
 

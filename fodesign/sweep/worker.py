@@ -86,9 +86,10 @@ def run_case(job: CaseJob) -> dict:
                                      engine=job.engine)  # fmt: skip
         finally:  # only a campaign's cases share stencils (an in-process client, a test)
             compiled_loop.STENCIL_CACHE_BYTES = before
-        stats = traj.options.get("solver_stats", {})
-        got.update(engine=str(stats.get("engine", "")), engine_key=str(stats.get("engine_key", "")),
-                   engine_compiled=bool(stats.get("engine_compiled", 0)),
+        stats = traj.options.solver_stats
+        got.update(engine=stats.engine if stats.was_reported("engine") else "",
+                   engine_key=str(stats.engine_key),
+                   engine_compiled=bool(stats.engine_compiled),
                    model_built=BUILD_STATS["built"] > built)  # fmt: skip
         got["solver_s"] = float(traj.wall_time)
         got["t_last"] = float(traj.t[-1])

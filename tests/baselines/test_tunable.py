@@ -109,7 +109,7 @@ def test_clamp_holds_in_the_closed_loop_that_winds_up_without_it(repaired_data):
     i_free = np.abs(runs[None].baseline_states[:, :, :3]).max()
     i_held = np.abs(runs[0.2].baseline_states[:, :, :3]).max()
     assert i_free > 0.4 and i_held <= 0.2 * (1 + 1e-9), (i_free, i_held)
-    assert runs[0.2].options["baseline_parameters"]["integral_limit"] == 0.2
+    assert runs[0.2].options.baseline_parameters["integral_limit"] == 0.2
 
 
 def test_per_axis_pid_in_the_simulator_matches_the_formula_on_the_saved_states(repaired_data):
@@ -122,7 +122,7 @@ def test_per_axis_pid_in_the_simulator_matches_the_formula_on_the_saved_states(r
     X = tr.baseline_states
     u = kp * e + ki * X[:, :, :3] + kd * (e - X[:, :, 3:]) / sc.baselines.pid.filter_time
     np.testing.assert_allclose(tr.controls, u, rtol=1e-10, atol=1e-10)
-    assert tr.options["baseline_parameters"]["kp"] == kp
+    assert tr.options.baseline_parameters["kp"] == kp
 
 
 # ----------------------------------------------------------------------------- type-1
@@ -171,7 +171,7 @@ def test_type1_section_reaches_the_registered_builder(repaired_data):
                                                              de_scale=5.0, u_max=50.0),
                                t_end=0.05)  # fmt: skip
     assert np.array_equal(tr.y, direct.y) and np.array_equal(tr.controls, direct.controls)
-    assert tr.options["baseline_parameters"]["e_scale"] == [1.0, 2.0, 3.0]
+    assert tr.options.baseline_parameters["e_scale"] == [1.0, 2.0, 3.0]
 
 
 # ----------------------------------------------------------------------------- defaults
@@ -193,7 +193,7 @@ def test_defaults_are_section_5_2_bit_for_bit(repaired_data):
         c = fodesign.simulate(plain, controller=old, t_end=0.2)  # the pre-section API
         for other in (b, c):
             assert np.array_equal(a.y, other.y) and np.array_equal(a.controls, other.controls)
-        assert a.options["baseline_parameters"] == dict(old.parameters)
+        assert a.options.baseline_parameters == dict(old.parameters)
     assert "integral_limit" not in pid_baseline(3).parameters  # the default record is unchanged
     assert set(DEFAULTS) == {"pid", "type1"}
 

@@ -505,13 +505,13 @@ def test_closed_loop_through_the_fmus_equals_the_symbolic_controller(repaired, r
         ctrls = Callables(fmus, name="fmu", proposed_law=True)
         run = fodesign.simulate(repaired, controller=ctrls, t_end=LOOP_T_END)
         # one FMU cycle per right-hand side (two per pece step) and per saved row's u
-        evals = run.options["solver_stats"]["f_evals"] + len(run.t)
+        evals = run.options.solver_stats.f_evals + len(run.t)
         assert [c.evaluations for c in fmus] == [evals] * repaired.n_followers
     finally:
         for c in fmus:
             c.close()
     assert sym.blowup is None and run.blowup is None
-    assert run.options["controller"] == "fmu" and run.y.shape == sym.y.shape
+    assert run.options.controller == "fmu" and run.y.shape == sym.y.shape
     assert np.abs(run.y[-1] - run.y[0]).max() > 1.0  # the network moves: a real comparison
     scale = np.maximum(np.max(np.abs(sym.y), axis=0), 1.0)
     assert np.max(np.abs(run.y - sym.y) / scale) <= 1e-9

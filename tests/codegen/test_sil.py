@@ -21,7 +21,7 @@ def test_closed_loop_with_c_controller_equals_symbolic(name, t_end, cache_dir):
     ctrls = Callables(compile_controllers(sc, cache_dir=cache_dir), name="c", proposed_law=True)
     c = simulate_mod.simulate(sc, controller=ctrls, t_end=t_end)
     assert sym.blowup is None and c.blowup is None
-    assert c.options["controller"] == "c" and c.y.shape == sym.y.shape
+    assert c.options.controller == "c" and c.y.shape == sym.y.shape
     scale = np.maximum(np.max(np.abs(sym.y), axis=0), 1.0)
     assert np.max(np.abs(c.y - sym.y) / scale) <= 1e-9
     assert np.max(np.abs(c.controls - sym.controls)) <= 1e-9 * max(1.0, np.abs(sym.controls).max())

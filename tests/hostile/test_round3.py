@@ -547,7 +547,7 @@ def test_a_dwell_longer_than_any_run_keeps_the_first_mode(tmp_path, capsys):
     assert_clean(res, 0)
     from fodesign.simulation import load_trajectory
 
-    sw = load_trajectory(out / "trajectory.npz").options["switching"]
+    sw = load_trajectory(out / "trajectory.npz").options.switching
     assert sw["dwell_steps"] > 20 and sw["dwell"] > 0.02  # one interval covers the run
 
 

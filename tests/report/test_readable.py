@@ -78,7 +78,7 @@ def _traj(t_end: float, *, faults=((20.0, 40.0),), blowup: float | None = None, 
         followers=np.zeros((t.size, 2, 3)),
         leaders=np.arange(leaders)[None, :, None] + np.zeros((t.size, leaders, 3)),
         scenario=SimpleNamespace(name="x", followers=(follower, follower)),
-        options={"faults": True},
+        faults=True,
         controller="proposed",
         blowup=None if blowup is None else SimpleNamespace(t=blowup, name="F1.s1"),
     )  # fmt: skip
@@ -120,5 +120,5 @@ def test_states_caption_promises_only_what_the_record_shows():
     assert len(ax.patches) == 1
     # a fault-free run promises no window
     free = _traj(50.0)
-    free.options = {"faults": False}
+    free.faults = False
     assert "fault" not in states_caption(free, "Figs. 5-7").split(".")[0]

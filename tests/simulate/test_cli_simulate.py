@@ -183,7 +183,7 @@ def test_history_soe_from_the_cli(tmp_path, capsys):
     rc, stdout, stderr = run(argv, capsys)
     assert rc == 0, stderr
     tr = load_trajectory(out / "trajectory.npz")
-    assert tr.options["history"] == "soe" and tr.options["solver_stats"]["soe_tol"] == 1e-8
+    assert tr.options.history == "soe" and tr.options.solver_stats.soe_tol == 1e-8
     assert "history soe" in stdout and not list(out.glob("*.png"))
 
 

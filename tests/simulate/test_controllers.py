@@ -41,7 +41,7 @@ def test_registering_an_id_twice_is_refused(registered_baseline):
 
 def test_a_registered_baseline_runs_by_its_id(paper, registered_baseline):
     tr = simulate(paper, t_end=0.05, controller=registered_baseline)
-    assert tr.controller == "prop" and tr.options["baseline_parameters"] == {"gain": GAIN}
+    assert tr.controller == "prop" and tr.options.baseline_parameters == {"gain": GAIN}
     assert tr.observer_error is None and tr.state_names == ()
     # its commanded u is the law on the containment reference, computed here independently
     ref = np.einsum("ik,tkn->tin", hull_weights(paper), tr.leaders)

@@ -29,19 +29,19 @@ def test_compiled_loop_equals_the_python_loop_on_the_closed_loop(repaired, contr
     kw = dict(t_end=1.5, history="soe", controller=controller)
     c = simulate(repaired, **kw)
     p = simulate(repaired, engine="python", **kw)
-    assert c.options["solver_stats"]["engine"] == "c"
-    assert p.options["solver_stats"]["engine"] == "python"
+    assert c.options.solver_stats.engine == "c"
+    assert p.options.solver_stats.engine == "python"
     scale = np.abs(p.y).max()
     assert np.array_equal(c.t, p.t)
     assert np.abs(c.y - p.y).max() <= 1e-12 * scale
     np.testing.assert_allclose(c.controls, p.controls, rtol=0, atol=1e-10 * scale)
-    assert c.options["solver_stats"]["f_evals"] == p.options["solver_stats"]["f_evals"]
+    assert c.options.solver_stats.f_evals == p.options.solver_stats.f_evals
 
 
 def test_fft_and_callables_stay_in_python_and_c_refuses_them(repaired):
     tr = simulate(repaired, t_end=0.05)  # fft: the compiled loop is soe only
-    assert tr.options["solver_stats"]["engine"] == "python"
-    assert "fft" in tr.options["solver_stats"]["engine_reason"]
+    assert tr.options.solver_stats.engine == "python"
+    assert "fft" in tr.options.solver_stats.engine_reason
     with pytest.raises(ScenarioError) as e:
         simulate(repaired, t_end=0.05, engine="c")
     assert e.value.field == "engine" and "history" in str(e.value)

@@ -32,9 +32,9 @@ def test_other_gains_reuse_the_compiled_loop():
         sc, controller=dataclasses.replace(c, gamma=c.gamma * 3.0, sign_k=c.sign_k / 2)
     )
     b = fodesign.simulate(other, t_end=0.3, history="soe", engine="c")
-    sa, sb = a.options["solver_stats"], b.options["solver_stats"]
-    assert sa["engine"] == sb["engine"] == "c"
-    assert sa["engine_key"] == sb["engine_key"] and sb["engine_compiled"] == 0
+    sa, sb = a.options.solver_stats, b.options.solver_stats
+    assert sa.engine == sb.engine == "c"
+    assert sa.engine_key == sb.engine_key and sb.engine_compiled == 0
     # the same library with other numbers gives another trajectory: that of the Python loop
     ref = fodesign.simulate(other, t_end=0.3, history="soe", engine="python")
     assert _rel(b.y, a.y) > 1e-6
@@ -57,7 +57,7 @@ def test_default_campaign_path_equals_python_fft(name, controller, faults):
     ref = fodesign.simulate(sc, controller=controller, faults=faults, t_end=T_END,
                             history="fft", engine="python")  # fmt: skip
     if name != "switching":  # a switching graph runs its routed loop in Python
-        assert fast.options["solver_stats"]["engine"] == "c"
+        assert fast.options.solver_stats.engine == "c"
     assert fast.y.shape == ref.y.shape
     assert _rel(fast.y, ref.y) < 1e-9
     assert _rel(fast.controls, ref.controls) < 1e-9
@@ -69,8 +69,8 @@ def test_two_processes_compiling_one_key_both_succeed(tmp_path):
         import fodesign
         from fodesign.scenario.load import load_scenario
         tr = fodesign.simulate(load_scenario("repaired"), t_end=0.05, history="soe", engine="c")
-        s = tr.options["solver_stats"]
-        print(s["engine"], s["engine_key"], s["engine_compiled"])
+        s = tr.options.solver_stats
+        print(s.engine, s.engine_key, s.engine_compiled)
     """)  # fmt: skip
     env = {**os.environ, "FODESIGN_CACHE_DIR": str(tmp_path / "cache")}
     procs = [subprocess.Popen([sys.executable, "-c", script], env=env, stdout=subprocess.PIPE,

@@ -22,10 +22,10 @@ def test_soe_follows_fft_on_the_closed_loop(repaired):
     # same saved grid; the SOE kernel's error (tol 1e-10) is far below 1e-6 of the trajectory
     full = simulate(repaired, t_end=1.0, save_every=50)
     short = simulate(repaired, t_end=1.0, save_every=50, history="soe")
-    assert full.options["history"] == "fft" and short.options["history"] == "soe"
-    stats = short.options["solver_stats"]
-    assert stats["history"] == "soe" and stats["soe_modes"] > 0 and stats["save_every"] == 50
-    assert full.options["solver_stats"]["save_every"] == 1  # fft: thinned by the driver
+    assert full.options.history == "fft" and short.options.history == "soe"
+    stats = short.options.solver_stats
+    assert stats.history == "soe" and stats.soe_modes > 0 and stats.save_every == 50
+    assert full.options.solver_stats.save_every == 1  # fft: thinned by the driver
     np.testing.assert_array_equal(short.t, full.t)
     scale = np.abs(full.y).max()
     assert np.abs(short.y - full.y).max() <= 1e-6 * scale
@@ -36,7 +36,7 @@ def test_soe_follows_fft_on_the_closed_loop(repaired):
 def test_a_looser_soe_tol_uses_fewer_modes(repaired):
     tight = simulate(repaired, t_end=0.2, history="soe", soe_tol=1e-12)
     loose = simulate(repaired, t_end=0.2, history="soe", soe_tol=1e-4)
-    assert loose.options["solver_stats"]["soe_modes"] < tight.options["solver_stats"]["soe_modes"]
+    assert loose.options.solver_stats.soe_modes < tight.options.solver_stats.soe_modes
 
 
 def _peak(scenario, **kw) -> int:
@@ -68,7 +68,7 @@ def test_auto_picks_soe_when_the_full_history_does_not_fit(repaired):
     kw = {"t_end": 1.5, "history": "auto", "save_every": 500}
     small = simulate(repaired, memory_limit=fft - 2**20, **kw)
     big = simulate(repaired, memory_limit=fft + 2**20, **kw)
-    assert small.options["history"] == "soe" and big.options["history"] == "fft"
+    assert small.options.history == "soe" and big.options.history == "fft"
 
 
 def test_refusal_names_history_soe_when_it_would_fit(repaired):
@@ -104,5 +104,5 @@ def test_scenario_history_is_the_default(repaired):
 
     sc = replace(repaired, simulation=replace(repaired.simulation, history="soe", soe_tol=1e-6))
     tr = simulate(sc, t_end=0.05)
-    assert tr.options["history"] == "soe" and tr.options["solver_stats"]["soe_tol"] == 1e-6
-    assert simulate(sc, t_end=0.05, history="fft").options["history"] == "fft"
+    assert tr.options.history == "soe" and tr.options.solver_stats.soe_tol == 1e-6
+    assert simulate(sc, t_end=0.05, history="fft").options.history == "fft"

@@ -49,4 +49,4 @@ def test_window_error_names_the_scenario_key_and_suggests_abs():
     assert "window_policy='abs'" not in str(e)  # no Python API wording
     # under the suggested policy the same scenario runs
     tr = simulate(_edited(edit, "window 0.0195 - t"), t_end=0.05, window_policy="abs")
-    assert tr.options["solver_stats"]["window_policy_applied"] > 0
+    assert tr.options.solver_stats.window_policy_applied > 0

@@ -63,8 +63,8 @@ def test_trapezoid_converges_to_the_same_solution_as_pece(paper):
     errs = []
     for h in (1e-3, 5e-4):
         tr = simulate(paper, t_end=t_end, step=h, method="trapezoid")
-        assert tr.options["method"] == "trapezoid" and tr.blowup is None
-        assert tr.options["solver_stats"]["jacobian_evals"] >= 1
+        assert tr.options.method == "trapezoid" and tr.blowup is None
+        assert tr.options.solver_stats.jacobian_evals >= 1
         errs.append(np.abs(tr.y[-1] - ref.y[-1]).max())
     assert errs[0] / errs[1] > 2.5, errs  # order > 1.3 (declared 1 + alpha = 1.85)
 
@@ -123,7 +123,7 @@ def test_save_load_roundtrip_and_observer_error(paper, symbolic_run, tmp_path):
     for name in ("t", "y", "controls", "observer_error"):
         np.testing.assert_array_equal(getattr(back, name), getattr(symbolic_run, name))
     assert back.layout == symbolic_run.layout and back.controller == "symbolic"
-    assert back.options["step"] == 1e-3 and back.options["method"] == "pece"
+    assert back.options.step == 1e-3 and back.options.method == "pece"
     assert back.scenario.hash == paper.hash and back.scenario.source == paper.source
     meta = back.metadata
     assert meta["versions"] == package_versions()  # the one version collector
@@ -177,7 +177,7 @@ def test_named_callables_are_recorded_under_their_name(paper, symbolic_run):
     # how the CLI passes compiled C controllers: the simulator never imports codegen
     ctrls = [casadi_controller(follower_controller(paper, i)) for i in range(paper.n_followers)]
     tr = simulate(paper, t_end=0.05, controller=Callables(ctrls, name="c", proposed_law=True))
-    assert tr.controller == "c" and tr.options["controller"] == "c"
+    assert tr.controller == "c" and tr.options.controller == "c"
     assert _rel(tr.y, symbolic_run.y[: len(tr.t)]) <= 1e-9
 
 
@@ -188,11 +188,10 @@ def test_proposed_law_callables_get_the_symbolic_jacobian(paper):
     )
     fd = simulate(paper, t_end=0.02, method="trapezoid", controller=ctrls)
     ref = simulate(paper, t_end=0.02, method="trapezoid")
-    assert exact.options["solver_stats"]["jacobian_evals"] >= 1
+    assert exact.options.solver_stats.jacobian_evals >= 1
     # the symbolic Jacobian makes the Newton iterations those of the symbolic run
     assert (
-        exact.options["solver_stats"]["newton_iterations"]
-        == ref.options["solver_stats"]["newton_iterations"]
+        exact.options.solver_stats.newton_iterations == ref.options.solver_stats.newton_iterations
     )
     assert _rel(exact.y, ref.y) <= 1e-9 and _rel(fd.y, ref.y) <= 1e-6
 
@@ -229,7 +228,7 @@ def test_no_faults_run_differs_only_after_the_fault_window(paper):
     # the fault window starts at 20 s: before it both runs are the same closed loop
     a = simulate(paper, t_end=0.05, faults=False)
     b = simulate(paper, t_end=0.05)
-    assert a.options["faults"] is False
+    assert a.options.faults is False
     np.testing.assert_array_equal(a.y, b.y)
 
 

@@ -41,8 +41,7 @@ def test_trajectory_metrics_reads_the_faults_the_run_recorded(runs, monkeypatch)
 
 
 def test_trajectory_metrics_without_a_record_asks_for_faults(runs):
-    old = replace(runs[True], options={k: v for k, v in runs[True].options.items()
-                                       if k != "faults"})  # fmt: skip
+    old = replace(runs[True], options=replace(runs[True].options, faults=None))
     assert old.faults is None
     with pytest.raises(ScenarioError, match="^faults: expected True or False"):
         fm.trajectory_metrics(old)

@@ -36,8 +36,8 @@ def test_equal_modes_give_the_fixed_topology_run_bit_for_bit(fixed, controller, 
     sc = _all_equal_modes(fixed)
     a = simulate(fixed, controller=controller, method=method, t_end=0.03, step=H)
     b = simulate(sc, controller=controller, method=method, t_end=0.03, step=H)
-    assert b.options["switching"]["dwell_steps"] == 4
-    assert b.options["switching"]["first_modes"][:4] == ["copy0", "copy1", "copy2", "copy0"]
+    assert b.options.switching["dwell_steps"] == 4
+    assert b.options.switching["first_modes"][:4] == ["copy0", "copy1", "copy2", "copy0"]
     assert np.array_equal(a.t, b.t) and np.array_equal(a.y, b.y)
     assert np.array_equal(a.controls, b.controls)
 
@@ -51,7 +51,7 @@ def test_first_switch_changes_the_run_exactly_at_its_grid_point(fixed, switching
     nominal = replace(switching, edges=switching.modes[0].edges, topology=None)
     a = simulate(nominal, t_end=0.02, step=H)
     b = simulate(sc, t_end=0.02, step=H)
-    rec = b.options["switching"]
+    rec = b.options.switching
     assert rec["dwell_steps"] == 10 and rec["dwell"] == pytest.approx(0.01, abs=1e-15)
     assert np.array_equal(a.y[:10], b.y[:10])
     assert not np.array_equal(a.y[10], b.y[10])

@@ -29,7 +29,7 @@ def states_caption(traj, figs: str) -> str:
     planned = sorted({(w.start, w.end) for f in sc.followers for w in f.faults}) if sc else []
     if shown:
         text += "; grey: fault window " + ", ".join(f"[{a:.3g}, {b:.3g}] s" for a, b in shown)
-    elif planned and traj.options.get("faults", True):
+    elif planned and traj.faults is not False:
         a, b = planned[0]
         text += (f"; no fault window is shaded: the fault on [{a:g}, {b:g}] s starts after "
                  f"this record ends (t = {float(traj.t[-1]):.3g} s)")  # fmt: skip

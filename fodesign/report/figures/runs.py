@@ -59,7 +59,7 @@ def shown_fault_windows(traj) -> list[tuple[float, float]]:
     first fault)."""
     t0, t1 = float(traj.t[0]), float(traj.t[-1])
     sc = traj.scenario
-    if sc is None or not traj.options.get("faults", True):
+    if sc is None or traj.faults is False:
         return []
     spans = sorted({(w.start, w.end) for f in sc.followers for w in f.faults})
     return [(max(a, t0), min(b, t1)) for a, b in spans if a < t1 and b > t0]
@@ -216,7 +216,7 @@ def plot_states_panels(traj, *, zoom: float = 2.0):
             if k < lay.n_state - 1:
                 ax.set_xlabel("")
     axes[0, -1].legend(fontsize=7, ncol=lay.n_followers + lay.n_leaders + 1, loc="upper right")
-    faults = "with faults" if traj.options.get("faults", True) else "without faults"
+    faults = "without faults" if traj.faults is False else "with faults"
     what = f"follower states against the leaders, {faults}"
     if zoomed:
         axes[0, 0].set_title(f"first {zoom:g} s", fontsize=9)
@@ -238,7 +238,7 @@ def plot_containment_errors(runs, *, band: float | None = None):
         sl = stride(traj)
         err = traj.containment_error.max(axis=1)[sl]
         color = CONTROLLER_COLORS.get(controller)
-        ls = "-" if traj.options.get("faults", True) else ":"
+        ls = ":" if traj.faults is False else "-"
         (line,) = ax.semilogy(traj.t[sl], np.where(err > 0, err, np.nan), lw=1.0, ls=ls,
                               color=color, label=label)  # fmt: skip
         if traj.blowup is not None:

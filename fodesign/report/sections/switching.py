@@ -106,7 +106,7 @@ def _run_of(report, name: str):
 
 def _closed_loop(report, sc) -> list:
     run = _run_of(report, sc.name)
-    rec = None if run is None else run.traj.options.get("switching")
+    rec = None if run is None else run.traj.options.switching
     if rec is None:
         return [Paragraph(("No run of the proposed controller on this scenario.",), note=True)]
     traj, lay = run.traj, run.traj.layout
