@@ -51,8 +51,8 @@ def throughput(budget: int, horizon: float, controller: str) -> dict:
         finally:
             client.close()
             cluster.close()
-        out[n] = {"wall": wall, "sims": res["simulations"], "rate": res["simulations"] / wall,
-                  "objective": (res["objective_initial"], res["objective_final"])}  # fmt: skip
+        out[n] = {"wall": wall, "sims": res.simulations, "rate": res.simulations / wall,
+                  "objective": (res.objective_initial, res.objective_final)}  # fmt: skip
     return out
 
 

@@ -74,12 +74,12 @@ def main(argv: list[str] | None = None) -> int:
                                step=opts.step, command=command.strip(),
                                provisional=args.provisional, client=client)  # fmt: skip
                     path = out / f"{Path(sc).stem}-{ctrl}.json"
-                    write_json(path, json_ready(res))
-                    print(f"{path.name}: objective {res['objective_initial']:.6g} -> "
-                          f"{res['objective_final']:.6g}, {res['candidates']} candidates, "
-                          f"{res['simulations']} simulations, "
-                          f"{'converged' if res['converged'] else res['stop_reason']}, "
-                          f"blow-ups on tuning seeds {res['blowups_on_tuning_seeds'] or 'none'}"
+                    write_json(path, json_ready(res.as_dict()))
+                    print(f"{path.name}: objective {res.objective_initial:.6g} -> "
+                          f"{res.objective_final:.6g}, {res.candidates} candidates, "
+                          f"{res.simulations} simulations, "
+                          f"{'converged' if res.converged else res.stop_reason}, "
+                          f"blow-ups on tuning seeds {res.blowups_on_tuning_seeds or 'none'}"
                           f", {time.perf_counter() - t0:.1f} s", flush=True)  # fmt: skip
     print(f"total {time.perf_counter() - t_all:.1f} s")
     return 0

@@ -144,18 +144,18 @@ def cmd_tune(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             close_client(client)
-    write_json(out, json_ready(res))
-    state = "converged" if res["converged"] else f"not converged ({res['stop_reason']})"
+    write_json(out, json_ready(res.as_dict()))
+    state = "converged" if res.converged else f"not converged ({res.stop_reason})"
     print(
-        f"tune {ctrl} on {args.scenario}: objective {res['objective_initial']:.6g} -> "
-        f"{res['objective_final']:.6g} in {res['candidates']} candidates, "
-        f"{res['simulations']} simulations, {state}; wrote {out}"
+        f"tune {ctrl} on {args.scenario}: objective {res.objective_initial:.6g} -> "
+        f"{res.objective_final:.6g} in {res.candidates} candidates, "
+        f"{res.simulations} simulations, {state}; wrote {out}"
     )
-    print(json.dumps(res["gains"]), file=sys.stderr if args.quiet else sys.stdout)
-    blown = res["blowups_on_tuning_seeds"]
+    print(json.dumps(res.variant), file=sys.stderr if args.quiet else sys.stdout)
+    blown = res.blowups_on_tuning_seeds
     if blown:
         print(f"fodesign: tune {ctrl}: the best candidate (objective "
-              f"{res['objective_final']:.6g}) still blows up on tuning seeds "
+              f"{res.objective_final:.6g}) still blows up on tuning seeds "
               f"{', '.join(map(str, blown))}", file=sys.stderr)  # fmt: skip
         return EXIT_CONDITIONS_FAIL
     return EXIT_OK

@@ -84,7 +84,7 @@ assert (again.y == traj.y).all() and again.scenario.name == "repaired"
 # ```python
 # import fodesign.sweep, fodesign.tune
 # df = fodesign.sweep.run("robustness", out="out/robustness", max_cases=20)  # pandas DataFrame
-# res = fodesign.tune.tune("repaired", controller="pid", budget=16)          # the tune file dict
+# res = fodesign.tune.tune("repaired", controller="pid", budget=16)  # a TuneResult (.as_dict())
 # ```
 #
 # Both are executed on a small scenario in [tutorial 3](t3_campaign.py) and

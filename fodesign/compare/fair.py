@@ -182,7 +182,7 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
     data = _ablation_data(raw)
     for ctrl in compared():
         data = explicit_defaults(data, TUNABLES.get(ctrl)(n), n)
-    tuned, rows = {}, {}
+    tuned, rows, results = {}, {}, {}
     name = Path(scenario).stem
     rule = opts.rule()
     for ctrl in compared():
@@ -203,28 +203,29 @@ def _scenario_part(scenario: str, opts: FairOptions, tuning: list[int], evaluati
                        step=opts.step, optimiser_seed=optimiser_seed, client=client,
                        progress=progress, command=command)  # fmt: skip
             bar.done = done0 + hi  # the plan counted the maximum
-            res = tuned_record(res, "tuned") | {"file": tune_file_name(scenario, ctrl)}
+            record = tuned_record(res, "tuned", tune_file_name(scenario, ctrl))
             if out is not None:
-                write_json(out / res["file"], json_ready(res))
+                write_json(out / record["file"], json_ready(record))
         else:
-            res = tuned_record(src["content"], src["source"]) | {"file": src["file"]}
-        if set(res["tuning_seeds"]) & set(evaluation):
+            res = src["content"]
+            record = tuned_record(res, src["source"], src["file"])
+        if set(res.tuning_seeds) & set(evaluation):
             raise AssertionError(f"{ctrl}: tuned on an evaluation seed")
-        tuned[ctrl] = res
+        tuned[ctrl], results[ctrl] = record, res
         camp = draws_campaign(scenario, controller=ctrl, t_end=opts.horizon, step=opts.step,
                               data=data)  # fmt: skip
         bar.line(f"fair comparison: evaluating {ctrl} on {len(evaluation)} held-out seeds of "
                  f"{name}", force=True)  # fmt: skip
         df = run_variants(
             camp,
-            [res["gains"]],
+            [res.variant],
             cases=evaluation,
             client=client,
             progress=bar.cases(f"fair comparison: evaluating {ctrl} on {name}"),
         )
         bar.done = bar.base + len(evaluation)
         rows[ctrl] = df.to_dict("records")
-    gains = tuned["symbolic"]["gains"]
+    gains = results["symbolic"].variant
     camp = draws_campaign(scenario, controller="symbolic", t_end=opts.horizon, step=opts.step,
                           data=data)  # fmt: skip
     nominal = _nominal_run(data, gains, camp, tuning[0], opts.horizon, opts.step)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from fodesign.atomic import write_json
 from fodesign.compare.protocol import FairOptions, compared, seed_sets
-from fodesign.tune import formulation_sha256, json_ready
+from fodesign.tune import TuneResult, formulation_sha256, json_ready
 
 __all__ = [
     "GATE_ASIDE", "REGENERATE", "SHIPPED", "check_tune_files", "display_path", "shipped_files",
@@ -97,7 +97,7 @@ def check_tune_files(files: dict, opts: FairOptions, field: str | None = None) -
     """Every file of ``{(scenario, controller): path}`` read once and checked before any
     simulation: :func:`fodesign.tune.files.check_tune_file` (size, strict JSON, schema, slot,
     seeds disjoint from ``opts``' evaluation seeds, gains), then the protocol (horizon, step)
-    and the formulation hash. Returns ``{(scenario, controller): content}``. An error names
+    and the formulation hash. Returns ``{(scenario, controller): TuneResult}``. An error names
     ``field`` (``--tuned``) or, for a shipped file, the file itself."""
     from fodesign.errors import ScenarioError, echo
     from fodesign.tune import scenario_data
@@ -111,14 +111,20 @@ def check_tune_files(files: dict, opts: FairOptions, field: str | None = None) -
         if sc not in n_state:
             data = scenario_data(sc)
             n_state[sc] = int(data.get("n_state", len(data["followers"][0]["initial"])))
-        res = check_tune_file(str(path), name, scenario=sc, controller=ctrl,
+        doc = check_tune_file(str(path), name, scenario=sc, controller=ctrl,
                               evaluation=evaluation, n_state=n_state[sc])  # fmt: skip
+        lo, hi = doc["rule"]["min_budget"], doc["rule"]["max_budget"]  # schema-checked ints
+        if lo > hi:  # the one rule the schema cannot state
+            raise ScenarioError(name, f"{display_path(path)}: rule.min_budget: expected at most "
+                                      f"rule.max_budget ({hi}), got {lo}")  # fmt: skip
+        res = TuneResult.from_dict(doc)
         for key, want in (("horizon", opts.horizon), ("step", opts.step)):
-            if res.get(key, want) != want:
+            got = getattr(res, key)
+            if got != want:
                 raise ScenarioError(name, f"expected a file tuned with {key} {want:g}, got "
-                                          f"{res[key]!r} in {echo(str(path))}")  # fmt: skip
+                                          f"{got!r} in {echo(str(path))}")  # fmt: skip
         want = formulation_sha256(sc, ctrl)
-        got = (res.get("provenance") or {}).get("formulation_sha256")
+        got = None if res.provenance is None else res.provenance.formulation_sha256
         if got != want:
             raise ScenarioError(name, f"expected formulation_sha256 {want[:12]}... of {sc} + "
                                 f"{ctrl} in {display_path(path)}, got "
@@ -147,18 +153,7 @@ def write_tune_files(fc: dict, folder: str | Path) -> list[Path]:
     return written
 
 
-def tuned_record(res: dict, source: str) -> dict:
-    """A tune result with the issue-21 keys (an older file: unknown, so not converged)."""
-    out = dict(res)
-    out["source"] = source
-    out.setdefault("converged", False)
-    out.setdefault("stop_reason", "unknown (the file predates the stopping rule)")
-    out.setdefault("simulations", None)
-    out.setdefault("candidates", len(res.get("history") or []) or None)
-    out.setdefault("best_so_far", [])
-    prov = dict(out.get("provenance") or {})
-    prov.setdefault("command", None)
-    prov.setdefault("formulation_sha256", None)
-    prov.setdefault("versions", {})
-    out["provenance"] = prov
-    return out
+def tuned_record(res: TuneResult, source: str, file: str) -> dict:
+    """A tune result as the ``fair_comparison`` dict records it: the tune file's content, where
+    it came from (``source``: ``"tuned"``, ``"shipped"`` or ``"tuned files"``) and its ``file``."""
+    return res.as_dict() | {"source": source, "file": file}

@@ -41,7 +41,8 @@ from __future__ import annotations
 import copy
 import dataclasses
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -83,6 +84,7 @@ from fodesign.tune.parameters import (
     variant,
 )
 from fodesign.tune.provenance import formulation_sha256, json_ready, provenance, scenario_data
+from fodesign.tune.result import TunedParameter, TuneProvenance, TuneResult, tune_result
 
 __all__ = [
     "ALIASES", "BLOWUP_PENALTY", "DRAWS_SEED", "EFFORT_WEIGHT", "EVALUATION_OFFSET",
@@ -90,7 +92,8 @@ __all__ = [
     "OPTIMISER", "OPTIMISER_SEED", "RTOL", "STEP", "TUNABLES", "WINDOW", "Optimum", "Parameter",
     "StoppingRule", "budget_rule", "case_objective", "controller_id", "current_values",
     "draws_campaign", "explicit_defaults", "formulation_sha256", "json_ready", "minimise",
-    "objective_of", "provenance", "scenario_data", "set_path", "tune", "variant",
+    "objective_of", "provenance", "scenario_data", "set_path", "tune", "tune_result", "variant",
+    "TunedParameter", "TuneProvenance", "TuneResult",
 ]  # fmt: skip
 
 
@@ -141,7 +144,7 @@ def tune(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[int, int, float], object] | None = None,
-) -> dict:
+) -> TuneResult:
     """Tune ``controller`` on ``scenario`` over the tuning seeds until the rule stops it.
 
     Parameters
@@ -173,13 +176,13 @@ def tune(
 
     Returns
     -------
-    dict
-        The tune file's content: ``gains`` ({path: value}), ``objective`` (its definition),
-        ``objective_initial``, ``objective_final``, ``budget`` (the maximum), ``rule``,
-        ``simulations``, ``candidates``, ``converged``, ``stop_reason``, ``best_so_far`` (per
-        candidate), ``history`` (objective per candidate), ``blowups_on_tuning_seeds`` (the
-        seeds where the best candidate blew up), ``tuning_seeds``, ``controller``,
-        ``scenario``, ``optimiser``, ``parameters``, ``provenance`` and ``wall_time_s``.
+    TuneResult
+        What a tune file holds (its :meth:`~TuneResult.as_dict`): ``gains`` ({path: value}),
+        the objective's definition, ``objective_initial``, ``objective_final``, ``budget``
+        (the maximum), ``rule``, ``simulations``, ``candidates``, ``converged``,
+        ``stop_reason``, ``best_so_far`` (per candidate), ``history`` (objective per
+        candidate), ``blowups_on_tuning_seeds`` (the seeds where the best candidate blew up),
+        ``tuning_seeds``, ``parameters``, ``provenance`` and ``wall_time_s``.
     """
     from fodesign.sweep import close_client, dask_client
 
@@ -228,27 +231,27 @@ def tune(
     best = values(opt.x)
     blown = [s for s, st in zip(seeds, statuses[tuple(np.round(opt.x, 12))], strict=True)
              if st != "ok"]  # fmt: skip
-    return {
+    return TuneResult.from_dict({
         "scenario": str(scenario), "controller": ctrl,
         "gains": variant(best, params, data, n),
         "objective": OBJECTIVE, "objective_initial": opt.history[0],
         "objective_final": opt.value, "budget": rule.max_budget, "rule": rule.as_dict(),
         "simulations": opt.simulations, "candidates": opt.candidates,
         "converged": opt.converged, "stop_reason": opt.stop_reason,
-        "best_so_far": list(opt.best_so_far), "blowups_on_tuning_seeds": blown,
+        "best_so_far": opt.best_so_far, "blowups_on_tuning_seeds": blown,
         "tuning_seeds": seeds, "draws_seed": DRAWS_SEED, "horizon": float(t_end),
         "step": float(step), "optimiser": OPTIMISER,
-        "parameters": [{"name": p.name, "paths": list(p.paths), "lo": p.lo, "hi": p.hi,
+        "parameters": [{"name": p.name, "paths": p.paths, "lo": p.lo, "hi": p.hi,
                         "log": p.log, "initial": a, "final": b}
                        for p, a, b in zip(params, init, best, strict=True)],
-        "history": list(opt.history),
+        "history": opt.history,
         "provenance": provenance(scenario, ctrl, command=command, rule=rule, seeds=seeds,
                                  seed=seed, provisional=provisional),
         "wall_time_s": time.perf_counter() - t0,
-    }  # fmt: skip
+    })  # fmt: skip
 
 
-def objective_of(tuned: dict, *, engine: str | None = None, client=None,
+def objective_of(tuned: TuneResult | Mapping[str, Any], *, engine: str | None = None, client=None,
                  workers: int | None = None, scheduler: str | None = None) -> float:  # fmt: skip
     """A tune file's gains re-evaluated on its tuning seeds: the mean ``J`` (module docstring)
     the tuner recorded as ``objective_final``, recomputed the same way.
@@ -260,17 +263,17 @@ def objective_of(tuned: dict, *, engine: str | None = None, client=None,
     """
     from fodesign.sweep import close_client, dask_client
 
-    ctrl = controller_id(tuned["controller"])
-    t_end = float(tuned.get("horizon", HORIZON))
-    _, _, _, camp = _problem(tuned["scenario"], ctrl, t_end, float(tuned.get("step", STEP)))
+    res = tune_result(tuned)
+    ctrl = controller_id(res.controller)
+    _, _, _, camp = _problem(res.scenario, ctrl, res.horizon, res.step)
     if engine is not None:
         camp = dataclasses.replace(camp, engine=engine)
-    seeds = check_seeds(list(tuned["tuning_seeds"]))
+    seeds = check_seeds(list(res.tuning_seeds))
     owned = False
     if client is None:
         client, owned = dask_client(scheduler, workers)
     try:
-        return _objectives(camp, [tuned["gains"]], seeds, t_end, client)[0][0]
+        return _objectives(camp, [res.variant], seeds, res.horizon, client)[0][0]
     finally:
         if owned:
             close_client(client)

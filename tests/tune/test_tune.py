@@ -18,10 +18,20 @@ from fodesign.tune import (
     EFFORT_WEIGHT,
     EVALUATION_OFFSET,
     Parameter,
+    TuneResult,
     case_objective,
     draws_campaign,
+    json_ready,
     tune,
 )
+
+#: The keys of a tune file, in the order it has always been written.
+TUNE_FILE_KEYS = [
+    "scenario", "controller", "gains", "objective", "objective_initial", "objective_final",
+    "budget", "rule", "simulations", "candidates", "converged", "stop_reason", "best_so_far",
+    "blowups_on_tuning_seeds", "tuning_seeds", "draws_seed", "horizon", "step", "optimiser",
+    "parameters", "history", "provenance", "wall_time_s",
+]  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -79,13 +89,16 @@ def test_the_optimiser_improves_a_poor_start(client, tmp_path):
     path.write_text(yaml.safe_dump(data))
     res = tune(str(path), controller="proposed", budget=8, tuning_seeds=2, t_end=2.0,
                client=client)  # fmt: skip
-    assert res["simulations"] <= 8 and res["budget"] == 8 and res["tuning_seeds"] == [0, 1]
-    assert res["objective_final"] < 0.95 * res["objective_initial"]
-    assert res["objective_initial"] == res["history"][0]
-    assert min(res["history"]) == res["objective_final"]
-    first = {p["name"]: p["initial"] for p in res["parameters"]}
+    assert res.simulations <= 8 and res.budget == 8 and res.tuning_seeds == (0, 1)
+    assert res.objective_final < 0.95 * res.objective_initial
+    assert res.objective_initial == res.history[0]
+    assert min(res.history) == res.objective_final
+    first = {p.name: p.initial for p in res.parameters}
     assert first["gamma_sign"] == 1.0 and first["sign_k"] == data["controller"]["sign_k"]
-    assert res["gains"] != {f"controller.gamma{k}": 1.0 for k in range(3, 9)}
+    assert res.variant != {f"controller.gamma{k}": 1.0 for k in range(3, 9)}
+    # the file is the result's JSON, and reads back as the same result
+    doc = json.loads(json.dumps(json_ready(res.as_dict())))
+    assert list(doc) == TUNE_FILE_KEYS and TuneResult.from_dict(doc) == res
 
 
 @pytest.mark.parametrize(
