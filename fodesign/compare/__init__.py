@@ -18,6 +18,8 @@ import importlib
 #: Public name -> submodule that defines it.
 _EXPORTS = {
     "paired_test": "stats",
+    "PairedTest": "stats",
+    "Summary": "stats",
     "summary": "stats",
     "blowup_fill": "stats",
     "rank_biserial": "stats",

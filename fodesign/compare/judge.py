@@ -56,12 +56,13 @@ def test_pair(a_rows, b_rows, metric: str) -> dict:
     res = paired_test([a[i] for i in keep], [b[i] for i in keep],
                       blowup_a=[ba[i] for i in keep], blowup_b=[bb[i] for i in keep])  # fmt: skip
     ref = [b[i] for i in keep if b[i] is not None and math.isfinite(b[i])]
-    hl, med = res.get("median_difference"), float(np.median(ref)) if ref else None
+    hl, med = res.median_difference, float(np.median(ref)) if ref else None
     rel = hl / abs(med) if hl is not None and med not in (None, 0.0) else None
-    return {"metric": metric, **res, "relative_difference": rel}
+    return {"metric": metric, **res.as_dict(), "relative_difference": rel}
 
 
 def summaries(rows, metrics) -> dict:
+    """``{metric: summary record}`` of one arm's rows (:func:`~fodesign.compare.stats.summary`)."""
     out = {}
     for m in metrics:
         vals, blow = per_seed(rows, m)
@@ -69,7 +70,7 @@ def summaries(rows, metrics) -> dict:
         out[m] = summary(
             [v for v, d in zip(vals, defined, strict=True) if d],
             blowup=[b for b, d in zip(blow, defined, strict=True) if d],
-        )
+        ).as_dict()
     return out
 
 

@@ -37,8 +37,10 @@ Choices a reviewer would ask for, stated once:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -106,7 +108,64 @@ def median_interval(x: np.ndarray, *, confidence: float = 0.95) -> tuple[list, f
     return [float(s[k - 1]), float(s[n - k])], coverage(k)
 
 
-def summary(values: Sequence, *, blowup, confidence: float = 0.95) -> dict:
+@dataclass(frozen=True)
+class Summary:
+    """One arm's values of one metric over the evaluation seeds (:func:`summary`).
+
+    ``mean``, ``median`` and ``interval`` ``[lo, hi]`` of the median (None when every run
+    blew up) over the ``n`` runs that did not blow up of ``n_total``; ``coverage`` attained at
+    the requested ``confidence``; ``blowup_rate``; ``interval_method`` (:data:`INTERVAL_METHOD`).
+    """
+
+    mean: float | None
+    median: float | None
+    interval: list | None
+    coverage: float
+    confidence: float
+    n: int
+    n_total: int
+    blowup_rate: float
+    interval_method: str = INTERVAL_METHOD
+
+    def as_dict(self) -> dict:
+        """The JSON record (a ``fair_comparison`` table row's numbers)."""
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class PairedTest:
+    """A paired test of arm a against arm b on one metric (:func:`paired_test`).
+
+    ``p_value`` (two-sided), ``statistic`` (scipy's min(T+, T-)), ``effect`` (rank-biserial,
+    > 0: a lower) and ``effect_name``, ``median_difference`` (Hodges-Lehmann of a - b over the
+    pairs without blow-up, None without such pairs) and ``median_difference_name``,
+    ``verdict`` (one of :data:`VERDICTS`), ``n`` pairs, ``n_nonzero``, ``n_finite`` (pairs in
+    the median difference), ``blowups_a``, ``blowups_b``, ``alpha``, ``zero_method``,
+    ``method``.
+    """
+
+    p_value: float
+    statistic: float
+    effect: float
+    effect_name: str
+    median_difference: float | None
+    median_difference_name: str
+    verdict: str
+    n: int
+    n_nonzero: int
+    n_finite: int
+    blowups_a: int
+    blowups_b: int
+    alpha: float
+    zero_method: str
+    method: str
+
+    def as_dict(self) -> dict:
+        """The JSON record (the numbers of a ``fair_comparison`` test)."""
+        return dataclasses.asdict(self)
+
+
+def summary(values: Sequence, *, blowup, confidence: float = 0.95) -> Summary:
     """Mean, median and interval over the runs that did not blow up; blow-ups as a rate.
 
     Parameters
@@ -122,7 +181,7 @@ def summary(values: Sequence, *, blowup, confidence: float = 0.95) -> dict:
 
     Returns
     -------
-    dict
+    Summary
         ``mean``, ``median``, ``interval`` ``[lo, hi]`` (None when every run blew up),
         ``coverage`` (attained), ``n`` (runs summarised), ``n_total``, ``blowup_rate``,
         ``interval_method``.
@@ -132,14 +191,13 @@ def summary(values: Sequence, *, blowup, confidence: float = 0.95) -> dict:
     x, m = _checked(values, blowup, "values")
     kept = x[~m]
     interval, cov = median_interval(kept, confidence=confidence)
-    return {
-        "mean": float(np.mean(kept)) if kept.size else None,
-        "median": float(np.median(kept)) if kept.size else None,
-        "interval": interval, "coverage": cov, "confidence": confidence,
-        "n": int(kept.size), "n_total": int(x.size),
-        "blowup_rate": float(m.mean()) if x.size else 0.0,
-        "interval_method": INTERVAL_METHOD,
-    }  # fmt: skip
+    return Summary(
+        mean=float(np.mean(kept)) if kept.size else None,
+        median=float(np.median(kept)) if kept.size else None,
+        interval=interval, coverage=cov, confidence=confidence,
+        n=int(kept.size), n_total=int(x.size),
+        blowup_rate=float(m.mean()) if x.size else 0.0,
+    )  # fmt: skip
 
 
 def _pair(a, b, blowup_a, blowup_b) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -194,7 +252,8 @@ def hodges_lehmann(d: np.ndarray) -> float | None:
     return float(np.median((d[i] + d[j]) / 2.0))
 
 
-def paired_test(a: Sequence, b: Sequence, *, blowup_a, blowup_b, alpha: float = 0.05) -> dict:
+def paired_test(a: Sequence, b: Sequence, *, blowup_a, blowup_b,
+                alpha: float = 0.05) -> PairedTest:  # fmt: skip
     """Wilcoxon signed-rank test of a against b, paired by seed, a blow-up ranked worst.
 
     Parameters
@@ -208,7 +267,7 @@ def paired_test(a: Sequence, b: Sequence, *, blowup_a, blowup_b, alpha: float = 
 
     Returns
     -------
-    dict
+    PairedTest
         ``p_value`` (two-sided), ``statistic`` (scipy's min(T+, T-)), ``effect`` (rank-biserial,
         > 0: a lower), ``effect_name``, ``median_difference`` (Hodges-Lehmann of a - b over the
         pairs without blow-up) and its ``median_difference_name``, ``verdict`` (one of
@@ -237,14 +296,13 @@ def paired_test(a: Sequence, b: Sequence, *, blowup_a, blowup_b, alpha: float = 
         verdict = "worse"
     else:
         verdict = "no significant difference"
-    return {
-        "p_value": p, "statistic": stat, "effect": float(effect), "effect_name": EFFECT_NAME,
-        "median_difference": hodges_lehmann(d[clean]),
-        "median_difference_name": MEDIAN_DIFFERENCE, "verdict": verdict, "n": int(d.size),
-        "n_nonzero": nonzero, "n_finite": int(clean.sum()), "blowups_a": int(mx.sum()),
-        "blowups_b": int(my.sum()), "alpha": alpha, "zero_method": ZERO_METHOD,
-        "method": "scipy.stats.wilcoxon, two-sided, method='auto'",
-    }  # fmt: skip
+    return PairedTest(
+        p_value=p, statistic=stat, effect=float(effect), effect_name=EFFECT_NAME,
+        median_difference=hodges_lehmann(d[clean]), median_difference_name=MEDIAN_DIFFERENCE,
+        verdict=verdict, n=int(d.size), n_nonzero=nonzero, n_finite=int(clean.sum()),
+        blowups_a=int(mx.sum()), blowups_b=int(my.sum()), alpha=alpha,
+        zero_method=ZERO_METHOD, method="scipy.stats.wilcoxon, two-sided, method='auto'",
+    )  # fmt: skip
 
 
 HOLM = ("Holm-Bonferroni step-down adjustment within each family of tests behind one claim "

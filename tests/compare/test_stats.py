@@ -33,15 +33,15 @@ def test_paired_test_reproduces_scipys_reference_p_value():
     base = 100 + np.arange(15)  # integers: a - b is exactly CORN (no round-off ties)
     a, b = base + np.array(CORN), base
     worse = paired_test(a, b, blowup_a=[False] * 15, blowup_b=[False] * 15)
-    assert worse["p_value"] == pytest.approx(CORN_P, rel=1e-12)
-    assert worse["p_value"] == pytest.approx(_exact_two_sided(15, 24), rel=1e-12)
-    assert worse["statistic"] == CORN_T
-    assert worse["verdict"] == "worse" and worse["n"] == 15  # a is higher: lower is better
+    assert worse.p_value == pytest.approx(CORN_P, rel=1e-12)
+    assert worse.p_value == pytest.approx(_exact_two_sided(15, 24), rel=1e-12)
+    assert worse.statistic == CORN_T
+    assert worse.verdict == "worse" and worse.n == 15  # a is higher: lower is better
     better = paired_test(b, a, blowup_a=None, blowup_b=None)
-    assert better["p_value"] == pytest.approx(CORN_P, rel=1e-12)
-    assert better["verdict"] == "outperforms" and better["effect"] == -worse["effect"]
+    assert better.p_value == pytest.approx(CORN_P, rel=1e-12)
+    assert better.verdict == "outperforms" and better.effect == -worse.effect
     strict = paired_test(b, a, blowup_a=None, blowup_b=None, alpha=0.01)
-    assert strict["verdict"] == "no significant difference"  # 0.041 is not significant at 1 %
+    assert strict.verdict == "no significant difference"  # 0.041 is not significant at 1 %
 
 
 def test_a_blow_up_ranks_worst_and_changes_the_verdict():
@@ -50,8 +50,8 @@ def test_a_blow_up_ranks_worst_and_changes_the_verdict():
     a = b - rng.uniform(0.01, 0.2, 10)  # a better on every seed
     none = [False] * 10
     clean = paired_test(a, b, blowup_a=none, blowup_b=none)
-    assert clean["verdict"] == "outperforms" and clean["effect"] == 1.0
-    assert clean["p_value"] == pytest.approx(2 / 2**10)
+    assert clean.verdict == "outperforms" and clean.effect == 1.0
+    assert clean.p_value == pytest.approx(2 / 2**10)
     blown = [False] * 10
     blown[4] = True
     a_nan = a.copy()
@@ -63,21 +63,21 @@ def test_a_blow_up_ranks_worst_and_changes_the_verdict():
     assert worst > max(a.max(), b.max()) and np.argmax(np.abs(d)) == 4 and d[4] > 0
     r, tp, tm = rank_biserial(d)
     assert (tp, tm) == (10.0, 45.0) and r == pytest.approx(35 / 55)
-    assert res["verdict"] == "no significant difference"
-    assert res["p_value"] == pytest.approx(_exact_two_sided(10, 10))
-    assert res["blowups_a"] == 1 and res["n"] == 10 and res["n_finite"] == 9
+    assert res.verdict == "no significant difference"
+    assert res.p_value == pytest.approx(_exact_two_sided(10, 10))
+    assert res.blowups_a == 1 and res.n == 10 and res.n_finite == 9
     # dropping the blown-up seed instead would have kept "outperforms": it is not dropped
     keep = np.arange(10) != 4
-    assert paired_test(a[keep], b[keep], blowup_a=None, blowup_b=None)["verdict"] == (
+    assert paired_test(a[keep], b[keep], blowup_a=None, blowup_b=None).verdict == (
         "outperforms")  # fmt: skip
     # a blow-up of b is a win of a; both blown up is a tie (dropped by zero_method="wilcox")
     win = paired_test(a, np.where(keep, b, np.nan), blowup_a=None, blowup_b=None)
-    assert win["verdict"] == "outperforms" and win["effect"] == 1.0
+    assert win.verdict == "outperforms" and win.effect == 1.0
     tie = paired_test(a_nan, np.where(keep, b, np.nan), blowup_a=None, blowup_b=None)
-    assert tie["n_nonzero"] == 9 and tie["effect"] == 1.0
+    assert tie.n_nonzero == 9 and tie.effect == 1.0
     # a value that never meets the band (+inf) is as bad as a blow-up
     a_inf = np.where(keep, a, np.inf)
-    assert paired_test(a_inf, b, blowup_a=none, blowup_b=none)["p_value"] == res["p_value"]
+    assert paired_test(a_inf, b, blowup_a=none, blowup_b=none).p_value == res.p_value
 
 
 def test_rank_biserial_equals_its_closed_form():
@@ -85,13 +85,13 @@ def test_rank_biserial_equals_its_closed_form():
     a = 10.0 + d
     res = paired_test(a, np.full(6, 10.0), blowup_a=None, blowup_b=None)
     t_plus, s = 3 + 6, 21  # by hand; S = n (n + 1) / 2
-    assert res["effect"] == pytest.approx(1 - 2 * t_plus / s) == pytest.approx(1 / 7)
+    assert res.effect == pytest.approx(1 - 2 * t_plus / s) == pytest.approx(1 / 7)
     scipy_t_plus = wilcoxon(d, alternative="greater").statistic  # T+ by another path
-    assert res["effect"] == pytest.approx(1 - 2 * scipy_t_plus / s)
-    assert res["effect_name"] == "rank-biserial"
+    assert res.effect == pytest.approx(1 - 2 * scipy_t_plus / s)
+    assert res.effect_name == "rank-biserial"
     walsh = sorted((d[i] + d[j]) / 2 for i in range(6) for j in range(i, 6))
-    assert res["median_difference"] == pytest.approx(np.median(walsh))
-    assert res["verdict"] == "no significant difference"
+    assert res.median_difference == pytest.approx(np.median(walsh))
+    assert res.verdict == "no significant difference"
 
 
 def test_summary_interval_contains_the_median_is_reproducible_and_covers():
@@ -101,16 +101,16 @@ def test_summary_interval_contains_the_median_is_reproducible_and_covers():
     blow[3] = blow[17] = True
     s = summary(x, blowup=blow)
     kept = np.delete(np.asarray(x), [3, 17])
-    assert s["n"] == 23 and s["blowup_rate"] == pytest.approx(2 / 25)
-    assert s["median"] == pytest.approx(np.median(kept)) and s["mean"] == pytest.approx(
+    assert s.n == 23 and s.blowup_rate == pytest.approx(2 / 25)
+    assert s.median == pytest.approx(np.median(kept)) and s.mean == pytest.approx(
         kept.mean())  # fmt: skip
-    lo, hi = s["interval"]
-    assert lo <= s["median"] <= hi and s["coverage"] >= 0.95
+    lo, hi = s.interval
+    assert lo <= s.median <= hi and s.coverage >= 0.95
     perm = rng.permutation(25)
     again = summary([x[i] for i in perm], blowup=[blow[i] for i in perm])
     assert summary(x, blowup=blow) == s  # reproducible: no resampling seed at all
-    assert again["interval"] == s["interval"] and again["median"] == s["median"]  # any order
-    assert again["mean"] == pytest.approx(s["mean"], rel=1e-14)
+    assert again.interval == s.interval and again.median == s.median  # any order
+    assert again.mean == pytest.approx(s.mean, rel=1e-14)
     # Conover's table: n = 10 gives [x_(2), x_(9)] at 95 % (coverage 1 - 22/1024)
     y = np.arange(10.0)
     assert median_interval(y) == ([1.0, 8.0], pytest.approx(1 - 22 / 1024))
@@ -123,9 +123,9 @@ def test_summary_interval_contains_the_median_is_reproducible_and_covers():
 
 def test_summary_of_all_blow_ups_and_small_n():
     s = summary([None, None], blowup=None)
-    assert s["n"] == 0 and s["blowup_rate"] == 1.0 and s["median"] is None
+    assert s.n == 0 and s.blowup_rate == 1.0 and s.median is None
     small = summary([3.0, 1.0, 2.0], blowup=[False] * 3)
-    assert small["interval"] == [1.0, 3.0] and small["coverage"] == pytest.approx(0.75)
+    assert small.interval == [1.0, 3.0] and small.coverage == pytest.approx(0.75)
 
 
 def test_bad_input_names_the_field_and_unknown_keywords_are_rejected():
@@ -142,7 +142,7 @@ def test_bad_input_names_the_field_and_unknown_keywords_are_rejected():
     with pytest.raises(TypeError):
         summary([1.0], blowup=None, seed=1)
     tied = paired_test([1, 2], [1, 2], blowup_a=None, blowup_b=None)
-    assert tied["p_value"] == 1.0 and tied["verdict"] == "no significant difference"
+    assert tied.p_value == 1.0 and tied.verdict == "no significant difference"
 
 
 def test_import_is_light():
@@ -175,3 +175,16 @@ def test_verdict_reads_the_adjusted_p_value():
     assert verdict(0.04, 0.5) == "outperforms" and verdict(0.06, 0.5) == (
         "no significant difference")  # fmt: skip
     assert verdict(0.001, -0.3) == "worse" and verdict(None, 0.2) == "undefined"
+
+
+def test_results_are_frozen_and_keep_their_json_records():
+    import dataclasses
+
+    s = summary([3.0, 1.0, 2.0], blowup=None)
+    t = paired_test([1.0, 2.0, 3.0], [2.0, 3.0, 5.0], blowup_a=None, blowup_b=None)
+    assert list(s.as_dict()) == ["mean", "median", "interval", "coverage", "confidence", "n",
+                                 "n_total", "blowup_rate", "interval_method"]  # fmt: skip
+    assert list(t.as_dict())[:3] == ["p_value", "statistic", "effect"] and len(t.as_dict()) == 15
+    assert t.as_dict()["verdict"] == t.verdict and s.as_dict()["median"] == s.median == 2.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        t.verdict = "outperforms"  # type: ignore[misc]

@@ -55,22 +55,23 @@ def _fair(*, pid_wins_overshoot: bool) -> dict:
         samples[sc] = s
         for ctrl in ("symbolic", "pid", "type1"):
             for m in METRICS:
-                row = summary(s[ctrl][m], blowup=None)
+                row = summary(s[ctrl][m], blowup=None).as_dict()
                 table.append({"scenario": sc, "controller": ctrl, "metric": m, **row})
         for against in ("pid", "type1"):
             for m in METRICS:
-                t = paired_test(s["symbolic"][m], s[against][m], blowup_a=None, blowup_b=None)
+                t = paired_test(s["symbolic"][m], s[against][m], blowup_a=None,
+                                blowup_b=None).as_dict()  # fmt: skip
                 tests.append({"scenario": sc, "metric": m, "controller": "symbolic",
                               "against": against, **t})  # fmt: skip
         abl_tests = [{"scenario": sc, "metric": m, "controller": "full", "against": "no_fuzzy",
                       **paired_test(s["full"][m], s["no_fuzzy"][m], blowup_a=None,
-                                    blowup_b=None)} for m in METRICS]  # fmt: skip
+                                    blowup_b=None).as_dict()} for m in METRICS]  # fmt: skip
         for t in abl_tests:
             t["family"] = family_of(t)
         families(abl_tests, 0.05)
         ablations.append({"scenario": sc, "variant": "no_fuzzy",
                           "description": "gamma5 = gamma6 = 0 (fuzzy term off)",
-                          "metrics": {m: summary(s["no_fuzzy"][m], blowup=None)
+                          "metrics": {m: summary(s["no_fuzzy"][m], blowup=None).as_dict()
                                       for m in METRICS}, "tests": abl_tests})  # fmt: skip
     for t in tests:
         t["family"] = family_of(t)
