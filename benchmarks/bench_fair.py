@@ -51,7 +51,7 @@ def _run(path: str, scenarios: list[str], tmp: Path) -> tuple[float, dict]:
             real = fair.draws_campaign
 
             def old(*a, **k):
-                return dataclasses.replace(real(*a, **k), history="fft", engine="python")
+                return dataclasses.replace(real(*a, **k).with_run(history="fft"), engine="python")
 
             stack.enter_context(mock.patch.object(fair, "draws_campaign", old))
         cl = stack.enter_context(LocalCluster(n_workers=2, threads_per_worker=1, processes=True,

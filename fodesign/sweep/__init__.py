@@ -12,7 +12,8 @@ dotted scenario paths; each case (:mod:`~fodesign.sweep.draw`) takes its numbers
     rows = fodesign.sweep.run_variants(camp, [{"controller.sign_k": k} for k in (10, 20)])
 """
 
-from fodesign.sweep.job import CaseJob, RunOptions
+from fodesign.sweep.job import CaseJob
+from fodesign.sweep.run_options import RunOptions
 from fodesign.sweep.runner import (
     close_client,
     dask_client,

@@ -13,40 +13,10 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from fodesign.metrics import BAND, TRANSIENT
 from fodesign.sweep.columns import OUTCOME, RUN
 from fodesign.sweep.draw import base_data, case_at
+from fodesign.sweep.run_options import RunOptions
 from fodesign.sweep.spec import METRICS, Campaign
-
-
-@dataclass(frozen=True)
-class RunOptions:
-    """The run options of a campaign, once for all its cases.
-
-    ``band`` and ``transient`` are the metrics' settling band and transient window
-    (:mod:`fodesign.metrics`); ``samples`` bounds the saved samples per case
-    (:func:`~fodesign.sweep.worker.save_every`); ``base_text`` is the base scenario's YAML.
-    """
-
-    base_text: str
-    t_end: float
-    step: float
-    method: str
-    controller: str
-    faults: bool
-    seed: int
-    samples: int
-    history: str
-    band: float = BAND
-    transient: float = TRANSIENT
-
-    @classmethod
-    def of(cls, campaign: Campaign) -> RunOptions:
-        """The options of a validated campaign."""
-        return cls(base_text=campaign.base_text, t_end=campaign.t_end, step=campaign.step,
-                   method=campaign.method, controller=campaign.controller,
-                   faults=campaign.faults, seed=campaign.seed, samples=campaign.samples,
-                   history=campaign.history)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -84,7 +54,7 @@ class CaseJob:
 def jobs(campaign: Campaign, indices: list[int]) -> list[CaseJob]:
     """The task payload of each case (what :func:`~fodesign.sweep.worker.run_case` takes)."""
     base = base_data(campaign)
-    opts = RunOptions.of(campaign)
+    opts = campaign.run
     out = []
     for i in indices:
         c = case_at(campaign, i, base=base)

@@ -31,6 +31,7 @@ listed value.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -48,6 +49,7 @@ from fodesign.sweep.distributions import DISTRIBUTIONS
 from fodesign.sweep.paths import OPTIONAL_SECTIONS as OPTIONAL_SECTIONS
 from fodesign.sweep.paths import expand_path, get_at, leaf_size, set_at
 from fodesign.sweep.paths import split_path as split_path
+from fodesign.sweep.run_options import RunOptions
 
 BUILTIN_PACKAGE = "fodesign.sweep.builtin"
 TOP_KEYS = {
@@ -79,29 +81,42 @@ class Distribution:
 
 @dataclass(frozen=True)
 class Campaign:
-    """A validated campaign (module docstring); ``base_text`` is the base scenario's YAML."""
+    """A validated campaign (module docstring).
+
+    ``run`` holds the options every case runs with (:class:`~fodesign.sweep.RunOptions`:
+    ``base_text``, the base scenario's YAML, ``t_end``, ``step``, ``method``, ``controller``,
+    ``faults``, ``seed``, ``samples``, ``history``), each also read as an attribute of the
+    campaign (``campaign.t_end``); :meth:`with_run` changes them. ``engine`` is where the
+    solver's loop runs (``fodesign simulate --engine``): by default the compiled loop with the
+    soe history, which needs no rebuild or recompile for cases that differ in numbers only
+    (:mod:`fodesign.symbolic.parameters`).
+    """
 
     name: str
     description: str
     base: str
-    base_text: str
-    t_end: float
-    step: float
-    method: str
-    controller: str
-    faults: bool
-    seed: int
+    run: RunOptions
     cases: int
     vary: tuple[tuple[str, Distribution], ...]
     grid: tuple[tuple[str, tuple], ...]
     metric: str = "rmse_after_transient"
     worst: int = 5
-    samples: int = 10_000
-    #: The solver's history and where its loop runs (``fodesign simulate --history/--engine``);
-    #: by default the compiled loop with the soe history, which needs no rebuild or recompile
-    #: for cases that differ in numbers only (:mod:`fodesign.symbolic.parameters`).
-    history: str = "soe"
     engine: str = "auto"
+
+    # the run options, read through (declared once, in RunOptions)
+    base_text = property(lambda self: self.run.base_text)
+    t_end = property(lambda self: self.run.t_end)
+    step = property(lambda self: self.run.step)
+    method = property(lambda self: self.run.method)
+    controller = property(lambda self: self.run.controller)
+    faults = property(lambda self: self.run.faults)
+    seed = property(lambda self: self.run.seed)
+    samples = property(lambda self: self.run.samples)
+    history = property(lambda self: self.run.history)
+
+    def with_run(self, **changes: object) -> Campaign:
+        """The campaign with some run options changed (``base_text=...``, ``history=...``)."""
+        return dataclasses.replace(self, run=dataclasses.replace(self.run, **changes))
 
     def __repr__(self) -> str:
         return (f"Campaign({self.name!r} on {self.base!r}: {self.n_cases} cases = {self.cases} "
@@ -395,14 +410,15 @@ def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
     if metric not in METRICS:
         raise ScenarioError("summary.metric", f"expected one of {list(METRICS)}, got "
                                               f"{echo(metric)}")  # fmt: skip
-    camp = Campaign(
-        name=_campaign_name(d["name"]), description=str(d.get("description", "")), base=base,
+    run = RunOptions(
         base_text=text, t_end=t_end, step=step, method=method, controller=controller,
         faults=faults, seed=integer(d.get("seed", 0), "seed", lo=0),
-        cases=cases, vary=vary, grid=grid, metric=metric,
-        worst=integer(summary.get("worst", 5), "summary.worst", lo=0, hi=100),
         samples=integer(d.get("samples", 10_000), "samples", lo=2), history=history,
-        engine=engine,
+    )  # fmt: skip
+    camp = Campaign(
+        name=_campaign_name(d["name"]), description=str(d.get("description", "")), base=base,
+        run=run, cases=cases, vary=vary, grid=grid, metric=metric,
+        worst=integer(summary.get("worst", 5), "summary.worst", lo=0, hi=100), engine=engine,
     )  # fmt: skip
     return camp
 

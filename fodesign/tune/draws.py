@@ -5,7 +5,6 @@ the protocol's constants (module docstring of :mod:`fodesign.tune`)."""
 from __future__ import annotations
 
 import copy
-import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -89,7 +88,7 @@ def draws_campaign(scenario: str, *, controller: str = "symbolic", t_end: float 
     if data is not None:
         import yaml
 
-        camp = dataclasses.replace(camp, base_text=yaml.safe_dump(data, sort_keys=False))
+        camp = camp.with_run(base_text=yaml.safe_dump(data, sort_keys=False))
     return camp
 
 

@@ -110,3 +110,16 @@ def test_row_columns_are_the_declared_ones_of_their_type(camp):
 
     kw = [p for p in inspect.signature(case_row).parameters if p not in ("job", "metrics")]
     assert sorted(kw) == sorted([*columns.OUTCOME, *columns.RUN])
+
+
+def test_the_campaign_holds_its_run_options_declared_once(camp):
+    from fodesign.sweep.run_options import RUN_FIELDS
+
+    own = {f.name for f in dataclasses.fields(camp)}
+    declared = {f.name for f in dataclasses.fields(RunOptions)}
+    assert set(RUN_FIELDS) <= declared and not own & declared  # each field in one class
+    assert all(getattr(camp, k) == getattr(camp.run, k) for k in RUN_FIELDS)
+    assert jobs(camp, [0])[0].options is camp.run
+    other = camp.with_run(history="fft")
+    assert other.history == "fft" and other.run.t_end == camp.t_end and camp.history != "fft"
+    assert other.fingerprint != camp.fingerprint  # the history is in the resolved campaign
