@@ -18,14 +18,11 @@ import numpy as np
 
 from fodesign.atomic import write_bytes
 from fodesign.scenario.model import Scenario
-from fodesign.simulation.record import SolverStats, TrajectoryOptions
+from fodesign.simulation.record import TrajectoryOptions
 from fodesign.symbolic.network import Layout
 from fodesign.versions import package_versions
 
-__all__ = [
-    "BlowUpRecord", "SolverStats", "TRAJECTORY_FORMAT", "Trajectory", "TrajectoryOptions",
-    "load_trajectory",
-]  # fmt: skip
+__all__ = ["BlowUpRecord", "TRAJECTORY_FORMAT", "Trajectory", "load_trajectory"]
 
 TRAJECTORY_FORMAT = 1
 
