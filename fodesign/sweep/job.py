@@ -13,39 +13,10 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from fodesign.metrics import BAND, TRANSIENT
+from fodesign.sweep.columns import OUTCOME, RUN
 from fodesign.sweep.draw import base_data, case_at
+from fodesign.sweep.run_options import RunOptions
 from fodesign.sweep.spec import METRICS, Campaign
-
-
-@dataclass(frozen=True)
-class RunOptions:
-    """The run options of a campaign, once for all its cases.
-
-    ``band`` and ``transient`` are the metrics' settling band and transient window
-    (:mod:`fodesign.metrics`); ``samples`` bounds the saved samples per case
-    (:func:`~fodesign.sweep.worker.save_every`); ``base_text`` is the base scenario's YAML.
-    """
-
-    base_text: str
-    t_end: float
-    step: float
-    method: str
-    controller: str
-    faults: bool
-    seed: int
-    samples: int
-    history: str
-    band: float = BAND
-    transient: float = TRANSIENT
-
-    @classmethod
-    def of(cls, campaign: Campaign) -> RunOptions:
-        """The options of a validated campaign."""
-        return cls(base_text=campaign.base_text, t_end=campaign.t_end, step=campaign.step,
-                   method=campaign.method, controller=campaign.controller,
-                   faults=campaign.faults, seed=campaign.seed, samples=campaign.samples,
-                   history=campaign.history)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -83,7 +54,7 @@ class CaseJob:
 def jobs(campaign: Campaign, indices: list[int]) -> list[CaseJob]:
     """The task payload of each case (what :func:`~fodesign.sweep.worker.run_case` takes)."""
     base = base_data(campaign)
-    opts = RunOptions.of(campaign)
+    opts = campaign.run
     out = []
     for i in indices:
         c = case_at(campaign, i, base=base)
@@ -121,16 +92,14 @@ def case_row(
     :data:`~fodesign.sweep.spec.METRICS` (``metrics``: the JSON record of
     :class:`~fodesign.metrics.RunMetrics`, None is NaN; all NaN without it), timings,
     the variant's hash and the loop that ran. The defaults are the row of a case that has not
-    run (``status: error``).
+    run (``status: error``). The columns and their order are :mod:`fodesign.sweep.columns`'
+    (each keyword but ``metrics`` is the column of its name).
     """
+    given = locals()  # the keyword arguments, named as the columns they fill
     measured = {k: _float(metrics[k]) if metrics is not None else math.nan for k in METRICS}
-    return {"case": job.index, "draw": job.draw, "seed": job.options.seed, **job.columns,
-            "status": status, "message": message, "success": success,
-            "blowup_time": blowup_time, "blowup_agent": blowup_agent,
-            "blowup_variable": blowup_variable, "t_last": t_last, **measured,
-            "wall_s": wall_s, "solver_s": solver_s, "scenario_sha256": scenario_sha256,
-            "engine": engine, "engine_key": engine_key, "engine_compiled": engine_compiled,
-            "model_built": model_built}  # fmt: skip
+    index = {"case": job.index, "draw": job.draw, "seed": job.options.seed}
+    return {**index, **job.columns, **{k: given[k] for k in OUTCOME}, **measured,
+            **{k: given[k] for k in RUN}}  # fmt: skip
 
 
 def _float(x: object) -> float:
