@@ -864,3 +864,72 @@ def test_plots_of_a_small_network_name_every_follower():
     run = simulate(load_scenario("repaired"), t_end=0.01, faults=False)
     labels = _legend_labels(plot_follower_states(run, 0))
     assert all(nm in labels for nm in run.layout.follower_names) and "median" not in labels
+
+
+# ----------------------------------------------------------------------------- 10. check text
+@pytest.fixture(scope="module")
+def wide_check():
+    """``run_check`` of a 13-follower network (more than MAX_LISTED), SDP parts included."""
+    from fodesign.check import run_check
+    from fodesign.scenario.synthetic import scaled_scenario
+
+    return run_check(scaled_scenario(13, seed=0, base="repaired"))
+
+
+def _said(lines: list[str], prefix: str) -> int:
+    """How many verdict lines a folded ``prefix`` line stands for (itself and 'k more')."""
+    n = 0
+    for ln in lines:
+        if ln.startswith(f"  {prefix}: "):
+            more = re.search(r"\(and (\d+) more like it", ln)
+            n += 1 + (int(more.group(1)) if more else 0)
+    return n
+
+
+def test_check_of_a_large_network_aggregates_its_text(tmp_path, capsys, monkeypatch, wide_check):
+    """A 1000-follower check printed 6614 lines: above MAX_LISTED followers one line per
+    quantity (quantiles, the worst by name), the verdict's repeats folded; --json keeps all."""
+    import fodesign.check as check
+    from fodesign.check.text import MAX_LISTED
+
+    res = wide_check
+    names = [f.name for f in res.followers]
+    assert len(names) > MAX_LISTED
+    monkeypatch.setattr(check, "run_check", lambda scenario, sdp=True: res)  # computed once
+    out = tmp_path / "c.json"
+    got = run_inproc(["check", "repaired", "--json", str(out)], capsys)
+    assert_clean(got, {0, 1})
+    lines = got.out.splitlines()
+    assert len(lines) < 45 and not any(re.match(r"  F\d+: rho1", ln) for ln in lines)
+    assert sorted(json.loads(out.read_text())["conditions"]) == sorted(names)  # every follower
+    # the numbers are the followers': the largest rho1 and its holders, the count that holds
+    rho1 = {f.name: f.rho1.upper for f in res.followers}
+    line = next(ln for ln in lines if ln.startswith("  rho1: "))
+    assert f"max {max(rho1.values()):.4g}" in line
+    top = re.search(r"largest (\S+) ", line).group(1)
+    assert rho1[top] == max(rho1.values())
+    held = sum(f.conditions.ok for f in res.followers if f.conditions is not None)
+    assert f"hold for {held} (of {len(names)} followers)" in got.out
+    # every warning is said once or counted in a folded line; fewer lines than warnings
+    warns = [ln for ln in lines if ln.startswith("  warning: ")]
+    assert _said(lines, "warning") == len(res.verdict.warnings) > 2 * len(warns)
+
+
+def test_check_text_lists_each_follower_up_to_the_threshold(wide_check):
+    from dataclasses import replace
+
+    from fodesign.check import format_check
+    from fodesign.check.result import Verdict
+
+    names = [f.name for f in wide_check.followers]
+    full = format_check(wide_check, max_listed=len(names)).splitlines()
+    assert all(any(ln.startswith(f"  {n}: rho1 <= ") for ln in full) for n in names)
+    assert len([ln for ln in full if ln.startswith("  warning: ")]) == len(
+        wide_check.verdict.warnings)  # fmt: skip
+    # failures fold as warnings do, naming the followers beyond the first
+    fails = tuple(f"{n}: conditions (19) 19a fail" for n in names[:5]) + ("FOU: lower > upper",)
+    bad = replace(wide_check, verdict=Verdict(fails, ()))
+    text = format_check(bad, max_listed=3).splitlines()
+    folded = [ln for ln in text if ln.startswith("  fail: ")]
+    assert len(folded) == 2 and _said(text, "fail") == len(fails)
+    assert folded[0].startswith(f"  fail: {names[0]}: conditions") and names[1] in folded[0]
