@@ -21,6 +21,7 @@ input is never replaced by an output (``fodesign sweep DIR/campaign.yaml --out D
 from __future__ import annotations
 
 import contextlib
+import errno
 import fnmatch
 import json
 import os
@@ -34,8 +35,8 @@ from pathlib import Path
 from fodesign.errors import OutputPathError, ScenarioError
 
 __all__ = [
-    "MAX_INPUT_BYTES", "check_output_dir", "check_output_file", "is_user_input", "read_input",
-    "staged_directory", "write_bytes", "write_json", "write_text",
+    "MAX_INPUT_BYTES", "check_output_dir", "check_output_file", "is_user_input", "path_problem",
+    "read_input", "shown_path", "staged_directory", "write_bytes", "write_json", "write_text",
 ]  # fmt: skip
 
 #: Largest input file (scenario, campaign, edge list) read: the built-in scenarios are a few
@@ -67,6 +68,32 @@ def _size(n: float) -> str:
 
 def _key(st: os.stat_result) -> tuple[int, int, int, int]:
     return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+def path_problem(path: str | Path) -> str | None:
+    """Why ``path`` cannot even be looked up (a component longer than the file system allows,
+    a folder on the way that cannot be searched), or None: absent, or there, is no problem.
+
+    ``Path.exists`` and ``Path.is_file`` raise for these (OSError: File name too long), which
+    every entry point reported as an internal error (exit 70) for a path the user wrote.
+    """
+    try:
+        os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    except OSError as exc:  # ENAMETOOLONG, EACCES on a parent, ELOOP...
+        if exc.errno == errno.ELOOP:
+            return None  # a link loop: as absent (pathlib's rule); writing it is refused later
+        return exc.strerror or type(exc).__name__
+    except ValueError as exc:  # an embedded NUL
+        return str(exc)
+    return None
+
+
+def shown_path(path: str | Path) -> str:
+    """The path as the user gave it, for a message: quoted, capped, its length when long."""
+    text = str(path)
+    return _shown(text) + (f" ({len(text)} characters)" if len(text) > 120 else "")
 
 
 # ----------------------------------------------------------------------------- reading
@@ -243,6 +270,14 @@ def _nearest_existing(path: Path) -> Path:
     return p
 
 
+def _usable(path: Path, option: str) -> None:
+    problem = path_problem(path)
+    if problem is not None:
+        raise OutputPathError(
+            option, f"expected a writable path, got {shown_path(path)} ({problem})"
+        )
+
+
 def check_output_dir(path: str | Path, option: str = "--out", *, files: Iterable[str] = (),
                      dirs: Iterable[str] = ()) -> Path:  # fmt: skip
     """Fail fast unless ``path`` is, or can be created as, a writable directory.
@@ -253,6 +288,7 @@ def check_output_dir(path: str | Path, option: str = "--out", *, files: Iterable
     a glob pattern) the command will write: each must be absent or of its kind, not a link.
     """
     path = Path(path)
+    _usable(path, option)
     if path.exists() and not path.is_dir():
         raise OutputPathError(option, f"expected a directory, got the file {str(path)!r}")
     base = _nearest_existing(path)
@@ -270,6 +306,7 @@ def check_output_dir(path: str | Path, option: str = "--out", *, files: Iterable
 def check_output_file(path: str | Path, option: str) -> Path:
     """Fail fast unless ``path`` can be written as a regular file."""
     path = Path(path)
+    _usable(path, option)
     if path.is_dir():
         raise OutputPathError(option, f"expected a file path, got the directory {str(path)!r}")
     if path.exists() and not os.access(path, os.W_OK):

@@ -125,6 +125,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
         check_workers(args.workers, args.scheduler)
     horizon = positive(HORIZON if args.horizon is None else args.horizon, "--horizon")
     step = positive(STEP if args.step is None else args.step, "--step")
+    from fodesign.scenario.load import scenario_text
+
+    scenario_text(args.scenario)  # named 'scenario': the draws campaign would call it 'base'
     draws_campaign(args.scenario, controller=ctrl, t_end=horizon, step=step)  # exit 2 early
 
     def progress(done: int, budget: int, best: float) -> None:

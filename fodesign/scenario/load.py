@@ -372,12 +372,16 @@ def scenario_text(name_or_path: str | Path) -> tuple[str, str]:
     if isinstance(name_or_path, str) and name_or_path in list_scenarios():
         res = resources.files(BUILTIN_PACKAGE).joinpath(f"{name_or_path}.yaml")
         return res.read_text(encoding="utf-8"), f"builtin:{name_or_path}"
-    if not p.is_file():
+    from fodesign.atomic import path_problem, read_input  # bounded: a 2 GB file is refused
+
+    problem = path_problem(p)  # a 300-character name: not a file, not an internal error
+    if problem is not None or not p.is_file():
+        why = "" if problem is None else f" ({problem})"
         raise ScenarioError(
             "scenario",
-            f"expected a built-in name {list_scenarios()} or a readable file, got {echo(str(p))}",
+            f"expected a built-in name {list_scenarios()} or a readable file, got "
+            f"{echo(str(p))}{why}",
         )
-    from fodesign.atomic import read_input  # bounded: a 2 GB file is refused before reading
 
     return read_input(p, "scenario", what="scenario file"), str(p)
 

@@ -463,11 +463,14 @@ def load_campaign(name_or_path: str | Path) -> Campaign:
     if isinstance(name_or_path, str) and name_or_path in list_campaigns():
         res = resources.files(BUILTIN_PACKAGE).joinpath(f"{name_or_path}.yaml")
         return campaign_from_data(parse_yaml(res.read_text(encoding="utf-8"), name_or_path))
+    from fodesign.atomic import path_problem, read_input, shown_path  # bounded reads
+
     path = Path(name_or_path)
-    if not path.is_file():
+    problem = path_problem(path)  # a name too long to look up: not a file, not exit 70
+    if problem is not None or not path.is_file():
+        why = "" if problem is None else f" ({problem})"
         raise ScenarioError("campaign", f"expected a built-in campaign {list_campaigns()} or a "
-                                        f"readable file, got {str(path)!r}")  # fmt: skip
-    from fodesign.atomic import read_input  # bounded: a 2 GB file is refused before reading
+                                        f"readable file, got {shown_path(path)}{why}")  # fmt: skip
 
     text = read_input(path, "campaign", what="campaign file")
     return campaign_from_data(parse_yaml(text, str(path)), where=path.parent)

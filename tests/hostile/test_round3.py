@@ -461,6 +461,47 @@ def test_scenario_scale_refuses_a_campaign_as_base(tmp_path, capsys):
     assert res.out == ""
 
 
+LONG = "x" * 300  # one path component longer than any file system's 255
+
+
+@pytest.mark.parametrize(
+    ("cmd", "field"),
+    [
+        (["check", LONG], "scenario"),
+        (["simulate", LONG, "--out", "o"], "scenario"),
+        (["tune", LONG, "--controller", "pid", "--out", "t.json"], "scenario"),
+        (["codegen", LONG, "--out", "o"], "scenario"),
+        (["report", LONG, "--quick", "--out", "o"], "scenario"),
+        (["sweep", LONG, "--out", "o"], "campaign"),
+        (["sweep", "{campaign}", "--out", "o"], "base"),
+        (["simulate", "repaired", "--out", f"{LONG}/o"], "--out"),
+        (["report", "repaired", "--quick", "--out", f"{LONG}/o"], "--out"),
+        (["codegen", "repaired", "--out", f"{LONG}/o"], "--out"),
+        (["tune", "repaired", "--controller", "pid", "--out", f"{LONG}.json"], "--out"),
+        (["check", "repaired", "--json", f"{LONG}.json"], "--json"),
+        (["report", "repaired", "--quick", "--tuned", LONG, "--out", "o"], "--tuned"),
+    ],
+    ids=["check", "simulate", "tune", "codegen", "report", "sweep", "campaign-base",
+         "simulate-out", "report-out", "codegen-out", "tune-out", "check-json", "tuned"],
+)  # fmt: skip
+def test_a_path_too_long_to_look_up_is_bad_input(tmp_path, capsys, monkeypatch, cmd, field):
+    """pathlib raises for a name the file system cannot hold (OSError: File name too long):
+    every entry point said 'internal error' (exit 70) for a path the user wrote."""
+    monkeypatch.chdir(tmp_path)
+    write(tmp_path, dict(TINY, base=LONG), "c.yaml")
+    res = run_inproc([a.format(campaign="c.yaml") for a in cmd], capsys)
+    assert_clean(res, 2, f"error: {field}:")
+    assert "File name too long" in res.err and re.search(r"\(30[0-9] characters\)", res.err)
+    assert listing(tmp_path) == ["c.yaml"]
+
+
+def test_tune_names_the_scenario_it_was_given(tmp_path, capsys):
+    res = run_inproc(["tune", "nosuch", "--controller", "pid", "--out", str(tmp_path / "t.json")],
+                     capsys)  # fmt: skip
+    assert_clean(res, 2, "error: scenario: ")  # was 'base:', the draws campaign's key
+    assert "'nosuch'" in res.err and listing(tmp_path) == []
+
+
 # ----------------------------------------------------------------------------- 17. names
 def test_a_huge_campaign_key_is_echoed_capped(tmp_path, capsys):
     camp = dict(TINY, vary={"x" * 300_000: {"uniform": [0, 1]}})
