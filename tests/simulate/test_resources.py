@@ -148,3 +148,52 @@ def test_soe_estimate_is_the_solvers_history_plus_the_kept_rows():
     assert a.seconds > estimate_run(50.0, 1e-3, 40_006).seconds  # the recurrences cost time
     with pytest.raises(ValueError, match="history"):
         estimate_run(1.0, 1e-3, 206, history="fast")
+
+
+def _history_peak(dim: int, n_steps: int, runs: list, orders: list) -> int:
+    """Traced peak bytes of the ``fft`` history of ``dim`` states over ``n_steps`` steps: its
+    make (F, the lag arrays, their start-up) and every step's lags and push (the squares)."""
+    import numpy as np
+
+    from fodesign.fde import HISTORIES
+    from fodesign.fde.base import HistorySetup
+
+    rng = np.random.default_rng(0)
+    y0, f0, fm = rng.standard_normal((3, dim))
+    tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    try:
+        setup = HistorySetup(orders=orders, runs=runs, h=1e-3, n_steps=n_steps, y0=y0, f0=f0,
+                             soe_tol=1e-6)  # fmt: skip
+        hist = HISTORIES["fft"].make(setup)
+        for m in range(1, n_steps + 1):
+            hist.lags(m)
+            hist.push(m, fm)
+        return tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
+
+
+def test_fft_estimate_counts_what_the_history_allocates_on_a_wide_network():
+    """Issue 25, class 10: a 1000-follower simulate picked ``fft`` (its estimate fit) and
+    peaked above it. The history's own allocation, traced on a wide layout (4006 states in two
+    orders, as followers and leaders; squares up to 512 rows: Toeplitz products and FFTs),
+    plus the solver's stored y (8 B per row and state) must fit the per-row part of the
+    estimate, and so must the same bytes per row and state at 1000 followers (40 006 states,
+    T = 2 s, the run of the issue) -- arithmetic, no RSS."""
+    dim, n = 4006, 1100
+    runs = [(slice(0, dim - 6), 0), (slice(dim - 6, dim), 1)]  # followers, then leaders
+    peak = _history_peak(dim, n, runs, [0.85, 1.0])
+    rows = n + 1
+    per_row_state = peak / (rows * dim)
+    assert per_row_state > 24, "F and both lag arrays are allocated: the measurement is real"
+    # the per-row terms alone, without BYTES_FIXED (CasADi's): they cover the scratch too
+    budget = res.BYTES_PER_STEP_STATE * rows * dim + res.BYTES_PER_STEP * rows
+    assert peak + 8 * rows * dim <= budget, (per_row_state, res.BYTES_PER_STEP_STATE)
+    # at the issue's size, the estimate of the whole run covers these bytes, the Trajectory's
+    # copy of every kept row (8 B) and the solver's delay blocks (counted by CHUNK rows)
+    wide, steps = 40_006, 2000
+    est = estimate_run(2.0, 1e-3, wide)
+    assert est.steps == steps and est.history == "fft"
+    need = (per_row_state + 8 + 8) * (steps + 1) * wide
+    assert need + min(steps + 1, res.CHUNK_ROWS) * res.BYTES_PER_CHUNK_STATE * wide <= est.bytes
