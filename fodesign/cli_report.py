@@ -35,7 +35,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
         check_workers(args.workers, args.scheduler)
     out = check_output_dir(args.out, "--out", files=REPORT_FILES, dirs=("figures", "tuned"))
-    resolve_scenarios(args.scenario)  # unknown name / invalid file: exit 2 before any work
+    scenarios = resolve_scenarios(args.scenario)  # unknown name / invalid file: exit 2 now
+    _check_run_sizes(args, [scenarios[0], *scenarios[1]])
     sweep_plan(args.scenario, quick=args.quick, scaling_horizon=args.scaling_horizon)
     files = _tune_files(args)  # every tune file read and its formulation hash checked: exit 2
     parts = [args.scenario, "--out", str(out)]
@@ -72,6 +73,29 @@ def cmd_report(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return EXIT_CONDITIONS_FAIL if broken else EXIT_OK
+
+
+def _check_run_sizes(args: argparse.Namespace, scenarios: list) -> None:
+    """Every simulation of the report estimated before any work (issue 25, classes 8 and 17):
+    ``--t-end 1e9`` ran the fair comparison for a minute, then failed naming
+    ``simulation.t_end``; now exit 2 at once, naming ``--t-end`` when the user gave it."""
+    from fodesign.errors import ResourceError
+    from fodesign.report.build import QUICK
+    from fodesign.report.run import REPORT_HISTORY, plan_runs
+    from fodesign.simulation import check_run_size
+
+    horizon = args.t_end if args.t_end is not None else (QUICK["t_end"] if args.quick else None)
+    seen = set()
+    for spec in plan_runs(scenarios, t_end=horizon):
+        key = (spec.scenario.name, spec.t_end)
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            check_run_size(spec.scenario, t_end=spec.t_end, history=REPORT_HISTORY)
+        except ResourceError as exc:  # the report has no --max-memory: the scenario's key
+            msg = exc.message.replace(", or --max-memory GB,", " under 'simulation:'")
+            raise ResourceError("--t-end" if args.t_end is not None else exc.field, msg) from None
 
 
 def _tune_files(args: argparse.Namespace) -> tuple[dict | None, bool]:

@@ -99,7 +99,7 @@ def _command(args: argparse.Namespace) -> str:
 def cmd_tune(args: argparse.Namespace) -> int:
     """Run ``fodesign tune``: validate everything, tune, write the file atomically."""
     from fodesign.atomic import check_output_file, write_json
-    from fodesign.errors import EXIT_CONDITIONS_FAIL
+    from fodesign.errors import EXIT_CONDITIONS_FAIL, FodesignError
     from fodesign.options import integer, positive
     from fodesign.tune import (
         HORIZON,
@@ -128,7 +128,13 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from fodesign.scenario.load import scenario_text
 
     scenario_text(args.scenario)  # named 'scenario': the draws campaign would call it 'base'
-    draws_campaign(args.scenario, controller=ctrl, t_end=horizon, step=step)  # exit 2 early
+    try:
+        draws_campaign(args.scenario, controller=ctrl, t_end=horizon, step=step)  # exit 2 early
+    except FodesignError as exc:  # the draws campaign's keys are the user's options here
+        option = {"t_end": "--horizon", "step": "--step"}.get(exc.field)
+        if option is None:
+            raise
+        raise type(exc)(option, exc.message) from None
 
     def progress(done: int, budget: int, best: float) -> None:
         if not args.quiet:

@@ -29,7 +29,7 @@ _EXPORTS = {
     "casadi_controller": "casadi_call", "simulate": "driver", "text_progress": "progress",
     "Estimate": "resources", "estimate_run": "resources", "BlowUpRecord": "result",
     "Trajectory": "result", "load_trajectory": "result", "adaptive_final": "adaptive",
-    "containment_rows": "result",
+    "containment_rows": "result", "check_run_size": "driver",
 }  # fmt: skip
 
 __all__ = sorted(_EXPORTS)

@@ -205,6 +205,34 @@ def simulate(
     return _trajectory(scenario, loop, sol, name, options, wall)
 
 
+def check_run_size(scenario: Scenario, *, t_end: float | None = None,
+                   history: str | None = None, save_every: int = 1,
+                   memory_limit: float | None = None) -> str:  # fmt: skip
+    """The size check :func:`simulate` makes before building anything, alone and cheap.
+
+    For a caller that runs several simulations after other work (the report: its fair
+    comparison first) and must refuse a run too large before any of it (issue 25, class 8).
+
+    Returns
+    -------
+    str
+        The history the run would use (``auto`` resolved).
+
+    Raises
+    ------
+    ResourceError
+        The estimate exceeds ``memory_limit`` (default as :func:`simulate`'s), on
+        ``simulation.t_end`` or ``simulation.step`` as :func:`simulate` names it.
+    """
+    sim = scenario.simulation
+    opt = _options(sim, t_end=t_end, step=None, method=None, correctors=None,
+                   window_policy=None, save_every=save_every, faults=True, history=history,
+                   soe_tol=None)  # fmt: skip
+    if memory_limit is None:
+        memory_limit = getattr(sim, "memory_limit", None) or default_memory_limit()
+    return _check_size(scenario, opt, positive(memory_limit, "memory_limit"), None, False)
+
+
 def _options(sim, *, t_end, step, method, correctors, window_policy, save_every, faults,
              history, soe_tol) -> dict[str, Any]:  # fmt: skip
     """The run's options, each validated (the scenario's ``simulation`` values by default)."""

@@ -339,6 +339,28 @@ def test_campaign_too_large_for_memory_is_refused_before_running(tmp_path, capsy
     assert "memory" in res.err and res.seconds < 10 and listing(out) == []
 
 
+@pytest.mark.parametrize(
+    ("cmd", "option"),
+    [
+        (["report", "repaired", "--quick", "--t-end", "1e9", "--out", "{out}"], "--t-end"),
+        (["tune", "repaired", "--controller", "pid", "--horizon", "1e9", "--out", "{out}/t.json"],
+         "--horizon"),
+        (["tune", "repaired", "--controller", "pid", "--horizon", "1", "--step", "1e-12",
+          "--out", "{out}/t.json"], "--step"),
+    ],
+    ids=["report-t-end", "tune-horizon", "tune-step"],
+)  # fmt: skip
+def test_a_run_too_large_is_refused_before_any_work_naming_the_option(tmp_path, capsys, cmd,
+                                                                      option):  # fmt: skip
+    """The report ran its fair comparison for a minute before refusing --t-end 1e9 as
+    'simulation.t_end'; tune named its draws campaign's 't_end' for --horizon."""
+    out = tmp_path / "out"
+    res = run_inproc([a.format(out=out) for a in cmd] + ["-q"], capsys)
+    assert_clean(res, 2, f"error: {option}: ")
+    assert "memory" in res.err and "--max-memory" not in res.err  # neither command has it
+    assert res.seconds < 15 and listing(out) == []
+
+
 # ----------------------------------------------------------------------------- 9. huge files
 @pytest.mark.parametrize(
     ("cmd", "field"),
