@@ -49,6 +49,8 @@ _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 
 #: Output roots (absolute, not resolved) -> the option that named them.
 _ROOTS: dict[Path, str] = {}
+#: Output files checked by :func:`check_output_file` (absolute) -> the option that named them.
+_FILES: dict[Path, str] = {}
 #: (device, inode, size, mtime) of every file read by :func:`read_input` in this process.
 _INPUTS: set[tuple[int, int, int, int]] = set()
 
@@ -317,6 +319,7 @@ def check_output_file(path: str | Path, option: str) -> Path:
             option, f"expected a file in a directory, got {str(path)!r} ({str(base)!r} is a file)"
         )
     _probe_dir(base, option, path)
+    _FILES[Path(os.path.abspath(path))] = option  # a refusal at write time names the option
     return path
 
 
@@ -383,7 +386,7 @@ def write_bytes(path: str | Path, data: bytes, *, mode: int = 0o644) -> Path:
     absolute = Path(os.path.abspath(path))
     found = _root_of(absolute)
     if found is None:
-        root, option = None, "output"
+        root, option = None, _FILES.get(absolute, "output")
         absolute.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(absolute.parent, _DIR)
     else:

@@ -99,7 +99,7 @@ def _command(args: argparse.Namespace) -> str:
 def cmd_tune(args: argparse.Namespace) -> int:
     """Run ``fodesign tune``: validate everything, tune, write the file atomically."""
     from fodesign.atomic import check_output_file, write_json
-    from fodesign.errors import EXIT_CONDITIONS_FAIL, FodesignError
+    from fodesign.errors import EXIT_CONDITIONS_FAIL, FodesignError, OutputPathError
     from fodesign.options import integer, positive
     from fodesign.tune import (
         HORIZON,
@@ -135,6 +135,11 @@ def cmd_tune(args: argparse.Namespace) -> int:
         if option is None:
             raise
         raise type(exc)(option, exc.message) from None
+    from fodesign.atomic import is_user_input
+
+    if is_user_input(out):  # the scenario just read: refused now, not after the tuning
+        msg = f"expected an output file, got {str(out)!r}, a file given as input"
+        raise OutputPathError("--out", f"{msg} (fodesign never overwrites its inputs)")
 
     def progress(done: int, budget: int, best: float) -> None:
         if not args.quiet:

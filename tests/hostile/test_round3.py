@@ -201,6 +201,19 @@ def test_a_sweeps_own_campaign_file_runs_again(tmp_path, capsys):
     assert df["rmse_after_transient"].isna().all() and df["rmse"].notna().all()
 
 
+def test_tune_never_writes_over_its_scenario(tmp_path, capsys):
+    """tune --out SCENARIO.yaml tuned first, then refused the write naming 'output'."""
+    from tests.hostile.test_hostile import base
+
+    src = write(tmp_path, base())
+    before = snapshot(tmp_path)
+    res = run_inproc(["tune", str(src), "--controller", "pid", "--budget", "3", "--horizon",
+                      "0.02", "--step", "0.002", "--out", str(src), "-q"], capsys)  # fmt: skip
+    assert_clean(res, 2, "error: --out: ")
+    assert "given as input" in res.err and res.seconds < 15
+    assert snapshot(tmp_path) == before
+
+
 # ----------------------------------------------------------------------------- 4. scenario show
 @pytest.mark.parametrize("name", ["/etc/passwd", "{tmp}/notes.txt", "{tmp}/fake.yaml"])
 def test_scenario_show_prints_only_scenarios(tmp_path, capsys, name):
