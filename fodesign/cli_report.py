@@ -122,6 +122,12 @@ def _tune_files(args: argparse.Namespace) -> tuple[dict | None, bool]:
     if args.retune:
         return None, False
     if args.tuned:
+        from fodesign.atomic import path_problem, shown_path
+
+        problem = path_problem(args.tuned)  # a name too long to look up: exit 2, not 70
+        if problem is not None:
+            raise ScenarioError("--tuned", f"expected a folder, got {shown_path(args.tuned)} "
+                                           f"({problem})")  # fmt: skip
         files = tuned_from(args.tuned, names)
         check_tune_files(files, opts, "--tuned")
         return files, False

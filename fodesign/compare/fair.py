@@ -163,13 +163,9 @@ def fair_scenarios(scenario: str) -> list[str]:
 def tuned_from(folder: str | Path, scenarios: Sequence[str]) -> dict:
     """``{(scenario, controller): file}`` of the tune files a report wrote (``tuned/``), to
     evaluate them again without tuning; a missing file is an error naming ``--tuned``."""
-    from fodesign.atomic import path_problem, shown_path
     from fodesign.errors import ScenarioError
 
     base = Path(folder)
-    problem = path_problem(base)  # a name too long to look up: exit 2 naming --tuned
-    if problem is not None:
-        raise ScenarioError("--tuned", f"expected a folder, got {shown_path(base)} ({problem})")
     found = {}
     for sc in scenarios:
         for ctrl in compared():
