@@ -89,6 +89,14 @@ def _assumption1_missing(part: TopologyPart) -> tuple[NotComputable, ...]:
 
 
 # ----------------------------------------------------------------------------- per follower
+@functools.lru_cache(maxsize=256)
+def _lipschitz(exprs: tuple, symbols: tuple, box: tuple, t_range: tuple) -> lmi.LipschitzBound:
+    """:func:`lmi.lipschitz_bound` (deterministic: seeded samples) once per distinct term: the
+    followers of one model share it (issue 25, class 10: a 1000-follower network cycling five
+    models bounded the same terms 2000 times, 60 % of its check)."""
+    return lmi.lipschitz_bound(exprs, symbols, box, params={t: t_range})
+
+
 def _follower(
     scenario: Scenario, i: int, omega_max: float | None, failures: list[str], warnings: list[str]
 ) -> FollowerAudit:
@@ -103,8 +111,8 @@ def _follower(
     bounds = {}
     for key, const in (("g_delayed", "rho1"), ("g_distributed", "rho2")):
         part = parts.get(const)
-        b = lmi.lipschitz_bound(zero if part is None else part.expressions, S, box,
-                                params={t: t_range})  # fmt: skip
+        b = _lipschitz(tuple(zero if part is None else part.expressions), tuple(S),
+                       tuple(box), t_range)  # fmt: skip
         bounds[key] = b
         if not math.isfinite(b.upper):
             term = key if part is None else part.term

@@ -946,10 +946,22 @@ def test_plots_of_a_small_network_name_every_follower():
 @pytest.fixture(scope="module")
 def wide_check():
     """``run_check`` of a 13-follower network (more than MAX_LISTED), SDP parts included."""
-    from fodesign.check import run_check
+    import lmi
+    from fodesign.check import compute, run_check
     from fodesign.scenario.synthetic import scaled_scenario
 
-    return run_check(scaled_scenario(13, seed=0, base="repaired"))
+    bound = lmi.lipschitz_bound
+    compute._lipschitz.cache_clear()
+    sc = scaled_scenario(13, seed=0, base="repaired")
+    _WIDE.update(scenario=sc, calls=[])
+    lmi.lipschitz_bound = lambda *a, **k: _WIDE["calls"].append(a) or bound(*a, **k)  # counted
+    try:
+        return run_check(sc)
+    finally:
+        lmi.lipschitz_bound = bound
+
+
+_WIDE: dict = {}  # what wide_check saw: its scenario and the lipschitz_bound calls
 
 
 def _said(lines: list[str], prefix: str) -> int:
@@ -1009,3 +1021,26 @@ def test_check_text_lists_each_follower_up_to_the_threshold(wide_check):
     folded = [ln for ln in text if ln.startswith("  fail: ")]
     assert len(folded) == 2 and _said(text, "fail") == len(fails)
     assert folded[0].startswith(f"  fail: {names[0]}: conditions") and names[1] in folded[0]
+
+
+def test_check_bounds_each_distinct_term_once(wide_check):
+    """A 1000-follower check spent 60 % of its time bounding the same five models' terms again
+    for every follower: each distinct (terms, box) is bounded once, and every follower's bound
+    is the one a direct call on its own terms gives."""
+    import sympy as sp
+
+    import lmi
+    from fodesign.scenario.expr import state_symbols, t
+
+    calls = _WIDE["calls"]
+    distinct = {(tuple(a[0]), tuple(a[2])) for a in calls}
+    assert len(calls) == len(distinct) < 2 * len(wide_check.followers)
+    sc = _WIDE["scenario"]
+    box = [tuple(map(float, row)) for row in sc.state_box]
+    zero = (sp.Integer(0),) * sc.n_state
+    for i in (0, len(sc.followers) - 1, 7):
+        parts = {q.constant: q for q in sc.followers[i].plant.lipschitz_parts()}
+        exprs = parts["rho1"].expressions if "rho1" in parts else zero
+        direct = lmi.lipschitz_bound(exprs, state_symbols("s", sc.n_state), box,
+                                     params={t: wide_check.t_range})  # fmt: skip
+        assert direct == wide_check.followers[i].rho1
