@@ -99,7 +99,7 @@ def _command(args: argparse.Namespace) -> str:
 def cmd_tune(args: argparse.Namespace) -> int:
     """Run ``fodesign tune``: validate everything, tune, write the file atomically."""
     from fodesign.atomic import check_output_file, write_json
-    from fodesign.errors import EXIT_CONDITIONS_FAIL
+    from fodesign.errors import EXIT_CONDITIONS_FAIL, FodesignError, OutputPathError
     from fodesign.options import integer, positive
     from fodesign.tune import (
         HORIZON,
@@ -125,7 +125,21 @@ def cmd_tune(args: argparse.Namespace) -> int:
         check_workers(args.workers, args.scheduler)
     horizon = positive(HORIZON if args.horizon is None else args.horizon, "--horizon")
     step = positive(STEP if args.step is None else args.step, "--step")
-    draws_campaign(args.scenario, controller=ctrl, t_end=horizon, step=step)  # exit 2 early
+    from fodesign.scenario.load import scenario_text
+
+    scenario_text(args.scenario)  # named 'scenario': the draws campaign would call it 'base'
+    try:
+        draws_campaign(args.scenario, controller=ctrl, t_end=horizon, step=step)  # exit 2 early
+    except FodesignError as exc:  # the draws campaign's keys are the user's options here
+        option = {"t_end": "--horizon", "step": "--step"}.get(exc.field)
+        if option is None:
+            raise
+        raise type(exc)(option, exc.message) from None
+    from fodesign.atomic import is_user_input
+
+    if is_user_input(out):  # the scenario just read: refused now, not after the tuning
+        msg = f"expected an output file, got {str(out)!r}, a file given as input"
+        raise OutputPathError("--out", f"{msg} (fodesign never overwrites its inputs)")
 
     def progress(done: int, budget: int, best: float) -> None:
         if not args.quiet:

@@ -32,6 +32,7 @@ _EXPORTS = {
     "Estimate": "resources", "estimate_run": "resources", "BlowUpRecord": "result",
     "Trajectory": "result", "load_trajectory": "result", "adaptive_final": "adaptive",
     "containment_rows": "result", "SolverStats": "record", "TrajectoryOptions": "record",
+    "check_run_size": "driver",
 }  # fmt: skip
 
 __all__ = sorted(_EXPORTS)

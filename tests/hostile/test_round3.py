@@ -201,6 +201,19 @@ def test_a_sweeps_own_campaign_file_runs_again(tmp_path, capsys):
     assert df["rmse_after_transient"].isna().all() and df["rmse"].notna().all()
 
 
+def test_tune_never_writes_over_its_scenario(tmp_path, capsys):
+    """tune --out SCENARIO.yaml tuned first, then refused the write naming 'output'."""
+    from tests.hostile.test_hostile import base
+
+    src = write(tmp_path, base())
+    before = snapshot(tmp_path)
+    res = run_inproc(["tune", str(src), "--controller", "pid", "--budget", "3", "--horizon",
+                      "0.02", "--step", "0.002", "--out", str(src), "-q"], capsys)  # fmt: skip
+    assert_clean(res, 2, "error: --out: ")
+    assert "given as input" in res.err and res.seconds < 15
+    assert snapshot(tmp_path) == before
+
+
 # ----------------------------------------------------------------------------- 4. scenario show
 @pytest.mark.parametrize("name", ["/etc/passwd", "{tmp}/notes.txt", "{tmp}/fake.yaml"])
 def test_scenario_show_prints_only_scenarios(tmp_path, capsys, name):
@@ -339,6 +352,28 @@ def test_campaign_too_large_for_memory_is_refused_before_running(tmp_path, capsy
     assert "memory" in res.err and res.seconds < 10 and listing(out) == []
 
 
+@pytest.mark.parametrize(
+    ("cmd", "option"),
+    [
+        (["report", "repaired", "--quick", "--t-end", "1e9", "--out", "{out}"], "--t-end"),
+        (["tune", "repaired", "--controller", "pid", "--horizon", "1e9", "--out", "{out}/t.json"],
+         "--horizon"),
+        (["tune", "repaired", "--controller", "pid", "--horizon", "1", "--step", "1e-12",
+          "--out", "{out}/t.json"], "--step"),
+    ],
+    ids=["report-t-end", "tune-horizon", "tune-step"],
+)  # fmt: skip
+def test_a_run_too_large_is_refused_before_any_work_naming_the_option(tmp_path, capsys, cmd,
+                                                                      option):  # fmt: skip
+    """The report ran its fair comparison for a minute before refusing --t-end 1e9 as
+    'simulation.t_end'; tune named its draws campaign's 't_end' for --horizon."""
+    out = tmp_path / "out"
+    res = run_inproc([a.format(out=out) for a in cmd] + ["-q"], capsys)
+    assert_clean(res, 2, f"error: {option}: ")
+    assert "memory" in res.err and "--max-memory" not in res.err  # neither command has it
+    assert res.seconds < 15 and listing(out) == []
+
+
 # ----------------------------------------------------------------------------- 9. huge files
 @pytest.mark.parametrize(
     ("cmd", "field"),
@@ -459,6 +494,47 @@ def test_scenario_scale_refuses_a_campaign_as_base(tmp_path, capsys):
                       "3"], capsys)  # fmt: skip
     assert_clean(res, 2)
     assert res.out == ""
+
+
+LONG = "x" * 300  # one path component longer than any file system's 255
+
+
+@pytest.mark.parametrize(
+    ("cmd", "field"),
+    [
+        (["check", LONG], "scenario"),
+        (["simulate", LONG, "--out", "o"], "scenario"),
+        (["tune", LONG, "--controller", "pid", "--out", "t.json"], "scenario"),
+        (["codegen", LONG, "--out", "o"], "scenario"),
+        (["report", LONG, "--quick", "--out", "o"], "scenario"),
+        (["sweep", LONG, "--out", "o"], "campaign"),
+        (["sweep", "{campaign}", "--out", "o"], "base"),
+        (["simulate", "repaired", "--out", f"{LONG}/o"], "--out"),
+        (["report", "repaired", "--quick", "--out", f"{LONG}/o"], "--out"),
+        (["codegen", "repaired", "--out", f"{LONG}/o"], "--out"),
+        (["tune", "repaired", "--controller", "pid", "--out", f"{LONG}.json"], "--out"),
+        (["check", "repaired", "--json", f"{LONG}.json"], "--json"),
+        (["report", "repaired", "--quick", "--tuned", LONG, "--out", "o"], "--tuned"),
+    ],
+    ids=["check", "simulate", "tune", "codegen", "report", "sweep", "campaign-base",
+         "simulate-out", "report-out", "codegen-out", "tune-out", "check-json", "tuned"],
+)  # fmt: skip
+def test_a_path_too_long_to_look_up_is_bad_input(tmp_path, capsys, monkeypatch, cmd, field):
+    """pathlib raises for a name the file system cannot hold (OSError: File name too long):
+    every entry point said 'internal error' (exit 70) for a path the user wrote."""
+    monkeypatch.chdir(tmp_path)
+    write(tmp_path, dict(TINY, base=LONG), "c.yaml")
+    res = run_inproc([a.format(campaign="c.yaml") for a in cmd], capsys)
+    assert_clean(res, 2, f"error: {field}:")
+    assert "File name too long" in res.err and re.search(r"\(30[0-9] characters\)", res.err)
+    assert listing(tmp_path) == ["c.yaml"]
+
+
+def test_tune_names_the_scenario_it_was_given(tmp_path, capsys):
+    res = run_inproc(["tune", "nosuch", "--controller", "pid", "--out", str(tmp_path / "t.json")],
+                     capsys)  # fmt: skip
+    assert_clean(res, 2, "error: scenario: ")  # was 'base:', the draws campaign's key
+    assert "'nosuch'" in res.err and listing(tmp_path) == []
 
 
 # ----------------------------------------------------------------------------- 17. names
@@ -864,3 +940,107 @@ def test_plots_of_a_small_network_name_every_follower():
     run = simulate(load_scenario("repaired"), t_end=0.01, faults=False)
     labels = _legend_labels(plot_follower_states(run, 0))
     assert all(nm in labels for nm in run.layout.follower_names) and "median" not in labels
+
+
+# ----------------------------------------------------------------------------- 10. check text
+@pytest.fixture(scope="module")
+def wide_check():
+    """``run_check`` of a 13-follower network (more than MAX_LISTED), SDP parts included."""
+    import lmi
+    from fodesign.check import compute, run_check
+    from fodesign.scenario.synthetic import scaled_scenario
+
+    bound = lmi.lipschitz_bound
+    compute._lipschitz.cache_clear()
+    sc = scaled_scenario(13, seed=0, base="repaired")
+    _WIDE.update(scenario=sc, calls=[])
+    lmi.lipschitz_bound = lambda *a, **k: _WIDE["calls"].append(a) or bound(*a, **k)  # counted
+    try:
+        return run_check(sc)
+    finally:
+        lmi.lipschitz_bound = bound
+
+
+_WIDE: dict = {}  # what wide_check saw: its scenario and the lipschitz_bound calls
+
+
+def _said(lines: list[str], prefix: str) -> int:
+    """How many verdict lines a folded ``prefix`` line stands for (itself and 'k more')."""
+    n = 0
+    for ln in lines:
+        if ln.startswith(f"  {prefix}: "):
+            more = re.search(r"\(and (\d+) more like it", ln)
+            n += 1 + (int(more.group(1)) if more else 0)
+    return n
+
+
+def test_check_of_a_large_network_aggregates_its_text(tmp_path, capsys, monkeypatch, wide_check):
+    """A 1000-follower check printed 6614 lines: above MAX_LISTED followers one line per
+    quantity (quantiles, the worst by name), the verdict's repeats folded; --json keeps all."""
+    import fodesign.check as check
+    from fodesign.check.text import MAX_LISTED
+
+    res = wide_check
+    names = [f.name for f in res.followers]
+    assert len(names) > MAX_LISTED
+    monkeypatch.setattr(check, "run_check", lambda scenario, sdp=True: res)  # computed once
+    out = tmp_path / "c.json"
+    got = run_inproc(["check", "repaired", "--json", str(out)], capsys)
+    assert_clean(got, {0, 1})
+    lines = got.out.splitlines()
+    assert len(lines) < 45 and not any(re.match(r"  F\d+: rho1", ln) for ln in lines)
+    assert sorted(json.loads(out.read_text())["conditions"]) == sorted(names)  # every follower
+    # the numbers are the followers': the largest rho1 and its holders, the count that holds
+    rho1 = {f.name: f.rho1.upper for f in res.followers}
+    line = next(ln for ln in lines if ln.startswith("  rho1: "))
+    assert f"max {max(rho1.values()):.4g}" in line
+    top = re.search(r"largest (\S+) ", line).group(1)
+    assert rho1[top] == max(rho1.values())
+    held = sum(f.conditions.ok for f in res.followers if f.conditions is not None)
+    assert f"hold for {held} (of {len(names)} followers)" in got.out
+    # every warning is said once or counted in a folded line; fewer lines than warnings
+    warns = [ln for ln in lines if ln.startswith("  warning: ")]
+    assert _said(lines, "warning") == len(res.verdict.warnings) > 2 * len(warns)
+
+
+def test_check_text_lists_each_follower_up_to_the_threshold(wide_check):
+    from dataclasses import replace
+
+    from fodesign.check import format_check
+    from fodesign.check.result import Verdict
+
+    names = [f.name for f in wide_check.followers]
+    full = format_check(wide_check, max_listed=len(names)).splitlines()
+    assert all(any(ln.startswith(f"  {n}: rho1 <= ") for ln in full) for n in names)
+    assert len([ln for ln in full if ln.startswith("  warning: ")]) == len(
+        wide_check.verdict.warnings)  # fmt: skip
+    # failures fold as warnings do, naming the followers beyond the first
+    fails = tuple(f"{n}: conditions (19) 19a fail" for n in names[:5]) + ("FOU: lower > upper",)
+    bad = replace(wide_check, verdict=Verdict(fails, ()))
+    text = format_check(bad, max_listed=3).splitlines()
+    folded = [ln for ln in text if ln.startswith("  fail: ")]
+    assert len(folded) == 2 and _said(text, "fail") == len(fails)
+    assert folded[0].startswith(f"  fail: {names[0]}: conditions") and names[1] in folded[0]
+
+
+def test_check_bounds_each_distinct_term_once(wide_check):
+    """A 1000-follower check spent 60 % of its time bounding the same five models' terms again
+    for every follower: each distinct (terms, box) is bounded once, and every follower's bound
+    is the one a direct call on its own terms gives."""
+    import sympy as sp
+
+    import lmi
+    from fodesign.scenario.expr import state_symbols, t
+
+    calls = _WIDE["calls"]
+    distinct = {(tuple(a[0]), tuple(a[2])) for a in calls}
+    assert len(calls) == len(distinct) < 2 * len(wide_check.followers)
+    sc = _WIDE["scenario"]
+    box = [tuple(map(float, row)) for row in sc.state_box]
+    zero = (sp.Integer(0),) * sc.n_state
+    for i in (0, len(sc.followers) - 1, 7):
+        parts = {q.constant: q for q in sc.followers[i].plant.lipschitz_parts()}
+        exprs = parts["rho1"].expressions if "rho1" in parts else zero
+        direct = lmi.lipschitz_bound(exprs, state_symbols("s", sc.n_state), box,
+                                     params={t: wide_check.t_range})  # fmt: skip
+        assert direct == wide_check.followers[i].rho1
