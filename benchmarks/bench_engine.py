@@ -102,7 +102,7 @@ def section_case(t_end: float) -> None:
         old.append(ra["wall_s"])
         new.append(rb["wall_s"])
         rel = abs(ra["rmse"] - rb["rmse"]) / abs(ra["rmse"])
-        print(f"  case {a['index']}: old {ra['wall_s']:.3f} s (solver {ra['solver_s']:.3f}), "
+        print(f"  case {a.index}: old {ra['wall_s']:.3f} s (solver {ra['solver_s']:.3f}), "
               f"new {rb['wall_s']:.3f} s (solver {rb['solver_s']:.3f}, {rb['engine']} loop); "
               f"rmse differs by {rel:.1e} relative")  # fmt: skip
     mo, mn = statistics.median(old), statistics.median(new)

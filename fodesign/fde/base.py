@@ -55,7 +55,9 @@ class Solution:
     ``delay_resolves``, ...), ``history`` (the one used; ``"auto"`` resolved),
     ``history_memory_estimate`` (bytes) and, for ``"soe"``, ``soe_modes``,
     ``soe_kernel_bound`` (certified relative error of each approximated weight) and
-    ``history_error_bound`` (bound on the error of each lag sum).
+    ``history_error_bound`` (bound on the error of each lag sum). ``emitted`` (rows of ``y``,
+    k): the second output of a compiled f that asks for it (``f.casadi_emit = k``) at each
+    row, else None (the Python loop, or a blow-up in a thinned run).
     """
 
     t: np.ndarray
@@ -64,6 +66,7 @@ class Solution:
     order: float
     stats: dict[str, Any] = field(default_factory=dict)
     blowup: BlowUp | None = None
+    emitted: np.ndarray | None = None
 
 
 @dataclass

@@ -44,7 +44,8 @@ from .exceptions import FdeInputError
 DRIVER = Path(__file__).with_name("c") / "loop.c"
 HEADER = DRIVER.with_name("loop.h")
 #: Bump when the emitted text changes for the same Functions.
-LOOP_VERSION = 3  # 2: f takes the parameter vector p; 3: loop.h, strict flags, native code
+LOOP_VERSION = 4  # 2: f takes the parameter vector p; 3: loop.h, strict flags, native code;
+# 4: f's second output emitted at the stored steps
 #: The foundation's strict flags at -O3, and no FMA contraction, so the element-wise
 #: operations round as numpy's do (vectorising across entries reorders no sum).
 CFLAGS = (*(f for f in STRICT_CFLAGS if f != "-O2"), "-O3", "-ffp-contract=off")
@@ -67,6 +68,9 @@ class RhsFunctions:
     f: Any
     g: Any | None
     params: Any = None
+    #: entries of f's second output ``e(t, y, p)`` (0: f has one output), which the loop
+    #: writes at the stored steps (:attr:`fodesign.fde.Solution.emitted`)
+    n_emit: int = 0
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,7 @@ class Loaded:
     params: Any
     key: str
     built: bool
+    fns: RhsFunctions | None = None
 
 
 #: Libraries this process compiled, and loads served by the cache (in process or on disk).
@@ -123,12 +128,18 @@ def rhs_functions(f: Any, g: Any | None, dim: int, *, delayed: bool) -> RhsFunct
         return f"f: expected dense inputs of sizes {sizes}"
     if fc.n_out() < 1 or fc.numel_out(0) != dim:
         return f"f: expected a first output of {dim} entries"
+    n_emit = int(getattr(f, "casadi_emit", 0) or 0)
+    if n_emit and (fc.n_out() < 2 or fc.numel_out(1) != n_emit):
+        return f"f: expected a second output of {n_emit} entries (.casadi_emit)"
     t, y, yd, z = (ca.MX.sym(n, k) for n, k in (("t", 1), ("y", dim), ("yd", dim), ("z", dim)))
     p = ca.MX.sym("p", params.size)
     args = [t, y, yd, z, p][:n_in]
     args = [ca.reshape(a, fc.size1_in(k), fc.size2_in(k)) for k, a in enumerate(args)]
-    out = ca.densify(ca.reshape(fc.call(args)[0], dim, 1))
-    F = ca.Function("fde_f", [t, y, yd, z, p], [out])
+    res = fc.call(args)
+    outs = [ca.densify(ca.reshape(res[0], dim, 1))]
+    if n_emit:
+        outs.append(ca.densify(ca.reshape(res[1], n_emit, 1)))
+    F = ca.Function("fde_f", [t, y, yd, z, p], outs)
     G = None
     if g is not None:
         gc = casadi_of(g)
@@ -139,7 +150,7 @@ def rhs_functions(f: Any, g: Any | None, dim: int, *, delayed: bool) -> RhsFunct
         yg = ca.MX.sym("y", dim)
         arg = ca.reshape(yg, gc.size1_in(0), gc.size2_in(0))
         G = ca.Function("fde_g", [yg], [ca.densify(ca.reshape(gc.call([arg])[0], dim, 1))])
-    return RhsFunctions(F, G, params)
+    return RhsFunctions(F, G, params, n_emit)
 
 
 @functools.lru_cache(maxsize=8)
@@ -251,7 +262,7 @@ def load(fns: RhsFunctions, *, cc: str | None = None) -> Loaded:
 
     lib, built = _cached_library(key, "libfdeloop.so", build)
     check_abi(lib)
-    return Loaded(lib=lib, params=fns.params, key=key, built=built)
+    return Loaded(lib=lib, params=fns.params, key=key, built=built, fns=fns)
 
 
 def _cached_library(key: str, name: str, build: Callable[[Path, Path], None]):

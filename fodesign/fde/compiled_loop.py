@@ -59,7 +59,7 @@ class _Data(ctypes.Structure):
         ("Yout", _P), ("every", _LL), ("n_steps", _LL), ("out_rows", _LL), ("last", _P),
         ("fmax", _P), ("work", _P), ("Yobs", _P),
         ("fail_m", _LL), ("fail_j", _LL), ("f_evals", _LL), ("g_evals", _LL), ("fail_v", _D),
-        ("params", _P),
+        ("params", _P), ("n_emit", _LL), ("Eout", _P),
     ]  # fmt: skip
 
 
@@ -202,13 +202,17 @@ def check_abi(lib) -> None:
 def run(lib, hist, aux, out, N: int, h: float, bound: float, progress, stats: dict[str, Any],
         *, a0, correctors: int, params=None) -> BlowUp | None:  # fmt: skip
     """Steps 1..N in C (see the module doc); the Python loop's ``_run`` contract. ``params``:
-    the values of f's parameter input ``p`` (none: an empty ``p``)."""
+    the values of f's parameter input ``p`` (none: an empty ``p``). With ``out.E`` (the
+    library's f has a second output of ``out.E.shape[1]`` entries) the final evaluation of
+    every stored step writes that output into the step's row of ``out.E``."""
     fn = lib.fde_run
     fn.restype, fn.argtypes = ctypes.c_int, [ctypes.POINTER(_Data), _LL, _LL]
     d = _Data()
     keep = _static(d, hist, aux, out, N, h, bound, a0, correctors)
     pv = np.ascontiguousarray(np.asarray(params if params is not None else (), dtype=float))
     d.params = _ptr(pv if pv.size else np.zeros(1), keep)
+    if out.E is not None:
+        d.n_emit, d.Eout = out.E.shape[1], _ptr(out.E, keep)
     tabs: dict[str, _Tables] = {}
     if aux is not None and aux.ds is not None:
         tabs["delay"] = _Tables(aux.ds, aux.Y.shape[1], "delay", aux)

@@ -39,6 +39,13 @@ class Output:
         if observe is not None and not self.full:
             self.obuf = np.empty((OBSERVE_BLOCK, y0.size))
             self.obuf[0] = y0
+        #: (rows of Y, k): what the compiled loop emits at the stored steps (:meth:`emitting`)
+        self.E: np.ndarray | None = None
+
+    def emitting(self, e0: np.ndarray) -> None:
+        """Keep ``k`` emitted values per stored row, ``e0`` those of row 0."""
+        self.E = np.empty((self.Y.shape[0], e0.size))
+        self.E[0] = e0
 
     def store(self, m: int, y: np.ndarray) -> None:
         if self.full:
@@ -69,6 +76,19 @@ class Output:
             return
         rows = self.Y[a : upto + 1] if self.full else self.obuf[: upto + 1 - a]  # type: ignore[index]
         self.emit(a, rows)
+
+    def emitted(self, n_good: int) -> np.ndarray | None:
+        """The emitted rows of :meth:`result`'s rows, or None (nothing emitted, or a blow-up
+        ended a thinned run: its last accepted step is not a stored one)."""
+        if self.E is None:
+            return None
+        if self.full:
+            return self.E if n_good == self.N + 1 else self.E[:n_good].copy()
+        m_last = n_good - 1
+        if m_last != self.N and m_last % self.every:
+            return None
+        n = m_last // self.every + 1 + (1 if m_last == self.N and self.N % self.every else 0)
+        return self.E if n == self.E.shape[0] else self.E[:n].copy()
 
     def result(self, n_good: int, h: float) -> tuple[np.ndarray, np.ndarray]:
         if self.full:

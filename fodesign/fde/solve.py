@@ -185,6 +185,8 @@ def solve(
     stats = _new_stats(opts, N, dim, len(orders))
     lib = _compiled_loop(opts, f, g, dim, delay is not None or window is not None, stats)
     out = Output(N, y0a, opts.save_every, h, observe)
+    if lib is not None and lib.fns is not None and lib.fns.n_emit:
+        out.emitting(_emitted_at_start(lib.fns, y0a))
     fe, f4, jac4, aux, commit, f0 = make_rhs(
         f,
         y0a,
@@ -227,6 +229,13 @@ def solve(
     return _solution(meth, al, blow, hist, out, N, h, stats)
 
 
+def _emitted_at_start(fns, y0: np.ndarray) -> np.ndarray:
+    """Row 0 of the emitted output, e(0, y0, p) (CasADi's virtual machine, once per run: the
+    loop emits at its steps 1..N; e depends on t, y and p only, so y_delayed = y0, z = 0)."""
+    res = fns.f(0.0, y0, y0, np.zeros(y0.size), fns.params)
+    return np.asarray(res[1], dtype=float).ravel()
+
+
 def _solution(
     meth,
     al: np.ndarray,
@@ -251,6 +260,7 @@ def _solution(
         order=float(meth.order(float(al.min()))),
         stats=stats,
         blowup=blow,
+        emitted=out.emitted(n_good),
     )
 
 

@@ -295,13 +295,18 @@ def _trajectory(scenario, loop, sol, name, options, wall) -> Trajectory:
     if keep[-1] != T - 1:
         keep = np.append(keep, T - 1)
     t_s, Y_s = sol.t[keep], sol.y[keep]
-    with np.errstate(all="ignore"):
-        U = loop.controls_fast(t_s, Y_s, compiled=sol.stats.get("engine") == "c")
     lay = layout_of(scenario)
     obs_err = None
+    if sol.emitted is not None and len(keep) == len(sol.emitted):
+        # the compiled loop's last evaluation of each stored step gave u (and ||Ytil||)
+        U, obs_err = loop.emitted_parts(sol.emitted, lay.n_followers, lay.n_state)
+    else:
+        with np.errstate(all="ignore"):
+            U = loop.controls_fast(t_s, Y_s, compiled=sol.stats.get("engine") == "c")
     # the Laplacian of the mode active at each saved time; no observer in the loop for a
     # baseline or with ideal leader information (Ytil := 0 there)
-    if "baseline" not in loop.options and scenario.controller.leader_info == "observer":
+    if (obs_err is None and "baseline" not in loop.options
+            and scenario.controller.leader_info == "observer"):  # fmt: skip
         obs_err = observer_error_norm(
             scenario, t_s, Y_s, step=options["step"], t_end=options["t_end"]
         )

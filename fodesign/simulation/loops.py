@@ -64,6 +64,14 @@ class Loop:
     #: ``() -> (casadi Function (t, y, p) -> u, p, Q, n)`` of ``controls``, for a compiled
     #: evaluation on the saved rows of a compiled run (None: ``controls`` only).
     controls_function: Callable[[], tuple] | None = None
+    #: Whether the emitted rows of a compiled run (``Solution.emitted``, f's ``rhs_emit``)
+    #: end with ``||Ytil||`` after the ``Q n`` inputs u.
+    emits_observer_error: bool = False
+
+    def emitted_parts(self, E: np.ndarray, q: int, n: int):
+        """``(U (T, q, n), ||Ytil|| (T,) or None)`` of the emitted rows ``E`` (T, k)."""
+        U = E[:, : q * n].reshape(len(E), q, n)
+        return U, (E[:, q * n] if self.emits_observer_error else None)
 
     def controls_fast(self, t: np.ndarray, Y: np.ndarray, *, compiled: bool) -> np.ndarray:
         """``controls(t, Y)``, compiled to C when ``compiled`` and :attr:`controls_function`
@@ -139,20 +147,24 @@ class _RhsCall:
     parameters ``p`` set once, as a fresh array; writes the inputs straight into its buffers
     (the solver calls it twice per step).
 
-    ``casadi_function`` / ``casadi_params`` are what the compiled loop takes
+    ``casadi_function`` / ``casadi_params`` / ``casadi_emit`` are what the compiled loop takes
     (:mod:`fodesign.fde.compiled_build`): the formulation's Function, the same for any
     numbers -- ``compiled()`` when given (the MX graph of mapped per-agent Functions, whose C
-    does not grow with the network), else the buffered one. ``compiled`` is called only if the
-    solver compiles.
+    does not grow with the network, with the emitted output ``e`` of ``rhs_emit`` second),
+    else the buffered one. ``compiled`` is called only if the solver compiles.
     """
 
-    def __init__(self, rhs: Buffered, p: np.ndarray, compiled: Callable | None = None) -> None:
+    def __init__(self, rhs: Buffered, p: np.ndarray, compiled: Callable | None = None,
+                 emit: int = 0) -> None:  # fmt: skip
         self.buffered = rhs  # the buffers must outlive the trigger
         self._a = rhs.args
         self._a[4][:] = p
         self._trigger, self._out = rhs.trigger, rhs.res[0]
         self._compiled = compiled
         self.casadi_params = np.array(p, dtype=float)
+        #: entries of ``compiled()``'s second output, which the compiled loop emits at the
+        #: stored steps (0: none)
+        self.casadi_emit = emit if compiled is not None else 0
 
     def __call__(self, t, y, yd=None, z=None):
         a_t, a_y, a_yd, a_z, _ = self._a
@@ -172,11 +184,14 @@ def symbolic_loop(scenario: Scenario, model: NetworkModel, method: str) -> Loop:
     """The proposed controller's loop from the network's assembled right-hand side."""
 
     def compiled():
-        # the MX formulation (mapped per-agent Functions; built once per process)
-        return formulation(scenario, faults=model.faults, expand=False).rhs
+        # the MX formulation (mapped per-agent Functions; built once per process), emitting
+        # u and ||Ytil|| from the loop's last evaluation of each stored step
+        return formulation(scenario, faults=model.faults, expand=False).rhs_emit
 
-    expanded = model.formulation.rhs.is_a("SXFunction")
-    f = _RhsCall(Buffered(model.formulation.rhs), model.p, compiled if expanded else None)
+    lay = model.layout
+    observer = scenario.controller.leader_info == "observer"
+    f = _RhsCall(Buffered(model.formulation.rhs), model.p, compiled,
+                 emit=lay.n_followers * lay.n_state + int(observer))  # fmt: skip
     delay, window, g = _network_companions(model)
     jac = jacobian(model.jac_y, model.layout.size) if METHODS[method].needs_jacobian else None
     return Loop(f=f, jac=jac, delay=delay, window=window, g=g, alpha=np.asarray(model.alpha),
@@ -184,7 +199,8 @@ def symbolic_loop(scenario: Scenario, model: NetworkModel, method: str) -> Loop:
                 controls=_proposed_controls(scenario, model), locate=_locator(model),
                 model=model, controls_function=lambda: (
                     formulation(scenario, faults=model.faults, expand=False).controls, model.p,
-                    model.layout.n_followers, model.layout.n_state))  # fmt: skip
+                    model.layout.n_followers, model.layout.n_state),
+                emits_observer_error=observer)  # fmt: skip
 
 
 def callable_loop(scenario: Scenario, model: NetworkModel, callables: Sequence[Callable],
@@ -228,7 +244,8 @@ def baseline_loop(scenario: Scenario, baseline, faults: bool, method: str) -> Lo
     from fodesign.baselines.base import baseline_network
 
     bm = baseline_network(scenario, baseline, faults=faults)
-    f = _RhsCall(Buffered(bm.formulation.rhs), bm.p)
+    f = _RhsCall(Buffered(bm.formulation.rhs), bm.p, lambda: bm.formulation.rhs_emit,
+                 emit=bm.layout.n_followers * bm.layout.n_state)  # fmt: skip
     delay = time_function(bm.delay, bm.has_delay)
     window = time_function(bm.window, bm.has_window)
     g = vector_function(bm.g) if window is not None else None

@@ -121,9 +121,20 @@ class Formulation:
     @cached_property
     def jac_y(self) -> ca.Function:
         """``(t, y, y_delayed, z, p) -> d rhs / d y`` (sparse ``N x N``), built on first use."""
-        tt, y, yd, z, p, dy = self._symbols
+        tt, y, yd, z, p, dy = self._symbols[:6]
         f = ca.Function("network_jac_y", [tt, y, yd, z, p], [ca.jacobian(dy, y)],
                         ["t", "y", "y_delayed", "z", "p"], ["jac_y"])  # fmt: skip
+        return f.expand() if self.rhs.is_a("SXFunction") else f
+
+    @cached_property
+    def rhs_emit(self) -> ca.Function:
+        """``(t, y, y_delayed, z, p) -> (dy, e)``: :attr:`rhs` and, from the same graph,
+        ``e = [u of (9) (Q n); ||Ytil|| of (7), (13)]`` (the norm only with
+        ``leader_info: observer``), which depend on ``t, y, p`` only. The compiled loop emits
+        ``e`` at the stored steps as a by-product of its last evaluation of each step."""
+        tt, y, yd, z, p, dy, e = self._symbols
+        f = ca.Function("network_rhs_emit_p", [tt, y, yd, z, p], [dy, e],
+                        ["t", "y", "y_delayed", "z", "p"], ["dy", "e"])  # fmt: skip
         return f.expand() if self.rhs.is_a("SXFunction") else f
 
     def bind(self, scenario: Scenario) -> NetworkModel:
@@ -544,11 +555,14 @@ def build_formulation(
 
     controls = ca.Function("network_controls_p", [tt, y, pv], [ca.vec(U)], ["t", "y", "p"],
                            ["u"])  # fmt: skip
+    emit = ca.vec(U)
+    if scenario.controller.leader_info == "observer":
+        emit = ca.vertcat(emit, ca.norm_fro(Ytil))
     if expand:
         rhs, rhs_plant, g_fun = rhs.expand(), rhs_plant.expand(), g_fun.expand()
         controls = controls.expand()
     return Formulation(
         key=key, layout=lay, parameters=par, rhs=rhs, rhs_plant=rhs_plant, controls=controls,
         g=g_fun, delay=delay, window=window, has_delay=has_delay, has_window=has_window,
-        neighbors=neighbors, faults=faults, _symbols=(tt, y, yd, z, pv, dy),
+        neighbors=neighbors, faults=faults, _symbols=(tt, y, yd, z, pv, dy, emit),
     )  # fmt: skip

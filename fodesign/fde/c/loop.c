@@ -56,9 +56,10 @@ typedef struct fde_ws {
     double *yd, *z, *gy;
 } fde_ws;
 
-/* f(t_m, y) with y(t - d) and z of step m (row r of the block), y the current estimate */
+/* f(t_m, y) with y(t - d) and z of step m (row r of the block), y the current estimate; emit
+ * (NULL: not wanted) receives f's second output */
 static int evaluate(fde_data *d, fde_ws *k, fde_int m, fde_int r, double t, const double *y,
-                    double *out) {
+                    double *out, double *emit) {
     const fde_int dim = d->dim;
     const double *yd = y, *z = k->z;
     fde_int c;
@@ -123,6 +124,7 @@ static int evaluate(fde_data *d, fde_ws *k, fde_int m, fde_int r, double t, cons
     k->f.arg[3] = z;
     k->f.arg[4] = d->params;
     k->f.res[0] = out;
+    if (d->n_emit) k->f.res[1] = emit; /* CasADi skips an output whose pointer is NULL */
     d->f_evals++;
     return FDE_F(k->f.arg, k->f.res, k->f.iw, k->f.w, 0) ? FDE_STATUS_F_FAILED : FDE_STATUS_OK;
 }
@@ -202,6 +204,19 @@ static void push(fde_data *d, fde_int m, const double *fy, double *acc) {
     }
 }
 
+/* The row of Yout that step m is stored in, or -1 (store's rule) */
+static fde_int out_row(const fde_data *d, fde_int m) {
+    if (d->every == 1) return m;
+    if (m % d->every == 0) return m / d->every;
+    return m == d->n_steps ? d->out_rows - 1 : -1;
+}
+
+/* Where the final evaluation of step m writes f's second output: its stored row, else NULL */
+static double *emit_row(const fde_data *d, fde_int m) {
+    const fde_int row = d->n_emit ? out_row(d, m) : -1;
+    return row < 0 ? NULL : d->Eout + row * d->n_emit;
+}
+
 static void store(fde_data *d, fde_int m, fde_int r, const double *y) {
     const size_t n = (size_t)d->dim * sizeof(double);
     if (d->Yobs) memcpy(d->Yobs + r * d->dim, y, n);
@@ -241,9 +256,9 @@ int fde_run(fde_data *d, fde_int m0, fde_int m1) {
         const fde_int r = m - m0;
         const double t = (double)m * d->h;
         lags(d, m, r, yp, base);
-        status = evaluate(d, &k, m, r, t, yp, fy);
+        status = evaluate(d, &k, m, r, t, yp, fy, NULL);
         for (c = 0; c < d->correctors && !status; ++c) {
-            if (c) status = evaluate(d, &k, m, r, t, y, fy);
+            if (c) status = evaluate(d, &k, m, r, t, y, fy, NULL);
             for (j = 0; j < dim && !status; ++j) y[j] = base[j] + d->a0[j] * fy[j];
         }
         if (status) {
@@ -269,7 +284,7 @@ int fde_run(fde_data *d, fde_int m0, fde_int m1) {
             d->fail_v = y[j];
             break;
         }
-        status = evaluate(d, &k, m, r, t, y, fy);
+        status = evaluate(d, &k, m, r, t, y, fy, emit_row(d, m));
         if (status) {
             d->fail_m = m;
             d->fail_j = 0;

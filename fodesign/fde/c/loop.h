@@ -55,6 +55,10 @@ typedef struct fde_data {
     fde_int fail_m, fail_j, f_evals, g_evals;
     double fail_v;
     const double *params;         /* (np): f's parameter input p, the run's numbers */
+    /* emitted outputs (n_emit = 0: none): f's second output at the final evaluation of each
+     * stored step, in the rows of Yout (a by-product of the evaluation the loop makes anyway) */
+    fde_int n_emit;
+    double *Eout;                 /* (out_rows, n_emit) */
 } fde_data;
 
 /* Run the steps [m0, m1) of one block; an FDE_STATUS_* code. */
