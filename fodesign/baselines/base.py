@@ -124,14 +124,6 @@ class BaselineFormulation:
         return ca.Function("baseline_jac_y", [tt, y, yd, z, p], [ca.jacobian(dy, y)],
                            ["t", "y", "y_delayed", "z", "p"], ["jac_y"])  # fmt: skip
 
-    @cached_property
-    def rhs_emit(self) -> ca.Function:
-        """``(t, y, y_delayed, z, p) -> (dy, u)``: :attr:`rhs` and, from the same graph, the
-        commanded ``u`` (Q n) that the compiled loop emits at the stored steps."""
-        tt, y, yd, z, p, dy, u = self._symbols
-        return ca.Function("baseline_rhs_emit_p", [tt, y, yd, z, p], [dy, u],
-                           ["t", "y", "y_delayed", "z", "p"], ["dy", "u"])  # fmt: skip
-
 
 @dataclass(frozen=True, eq=False)
 class BaselineModel:
@@ -311,5 +303,5 @@ def _build(scenario: Scenario, net, law: ca.Function, m: int, n_theta: int,
     return BaselineFormulation(
         key=key, layout=lay, size=size, rhs=rhs, g=g, delay=delay, window=window,
         controls=controls, has_delay=ext(net.has_delay), has_window=ext(net.has_window),
-        _symbols=(tt, y, yd, z, pv, dy, ca.vec(U)),
+        _symbols=(tt, y, yd, z, pv, dy, ca.vec(U), None),
     )  # fmt: skip

@@ -33,6 +33,7 @@ from fodesign.simulation.casadi_call import (
     vector_function,
 )
 from fodesign.simulation.flat import flat_controllers
+from fodesign.symbolic.emitted import emitted_size, rhs_emit
 from fodesign.symbolic.network import ADAPTIVE_VARIABLES, NetworkModel, formulation
 
 __all__ = ["Loop", "baseline_loop", "callable_loop", "symbolic_loop"]
@@ -64,8 +65,9 @@ class Loop:
     #: ``() -> (casadi Function (t, y, p) -> u, p, Q, n)`` of ``controls``, for a compiled
     #: evaluation on the saved rows of a compiled run (None: ``controls`` only).
     controls_function: Callable[[], tuple] | None = None
-    #: Whether the emitted rows of a compiled run (``Solution.emitted``, f's ``rhs_emit``)
-    #: end with ``||Ytil||`` after the ``Q n`` inputs u.
+    #: Whether ``||Ytil||`` after the ``Q n`` inputs u of the emitted rows of a compiled run
+    #: (``Solution.emitted``, :func:`fodesign.symbolic.emitted.rhs_emit`) is the observer
+    #: error of the run (the proposed law with ``leader_info: observer``).
     emits_observer_error: bool = False
 
     def emitted_parts(self, E: np.ndarray, q: int, n: int):
@@ -186,12 +188,11 @@ def symbolic_loop(scenario: Scenario, model: NetworkModel, method: str) -> Loop:
     def compiled():
         # the MX formulation (mapped per-agent Functions; built once per process), emitting
         # u and ||Ytil|| from the loop's last evaluation of each stored step
-        return formulation(scenario, faults=model.faults, expand=False).rhs_emit
+        return rhs_emit(formulation(scenario, faults=model.faults, expand=False))
 
-    lay = model.layout
     observer = scenario.controller.leader_info == "observer"
     f = _RhsCall(Buffered(model.formulation.rhs), model.p, compiled,
-                 emit=lay.n_followers * lay.n_state + int(observer))  # fmt: skip
+                 emit=emitted_size(model.formulation))  # fmt: skip
     delay, window, g = _network_companions(model)
     jac = jacobian(model.jac_y, model.layout.size) if METHODS[method].needs_jacobian else None
     return Loop(f=f, jac=jac, delay=delay, window=window, g=g, alpha=np.asarray(model.alpha),
@@ -244,8 +245,8 @@ def baseline_loop(scenario: Scenario, baseline, faults: bool, method: str) -> Lo
     from fodesign.baselines.base import baseline_network
 
     bm = baseline_network(scenario, baseline, faults=faults)
-    f = _RhsCall(Buffered(bm.formulation.rhs), bm.p, lambda: bm.formulation.rhs_emit,
-                 emit=bm.layout.n_followers * bm.layout.n_state)  # fmt: skip
+    f = _RhsCall(Buffered(bm.formulation.rhs), bm.p, lambda: rhs_emit(bm.formulation),
+                 emit=emitted_size(bm.formulation))  # fmt: skip
     delay = time_function(bm.delay, bm.has_delay)
     window = time_function(bm.window, bm.has_window)
     g = vector_function(bm.g) if window is not None else None

@@ -126,17 +126,6 @@ class Formulation:
                         ["t", "y", "y_delayed", "z", "p"], ["jac_y"])  # fmt: skip
         return f.expand() if self.rhs.is_a("SXFunction") else f
 
-    @cached_property
-    def rhs_emit(self) -> ca.Function:
-        """``(t, y, y_delayed, z, p) -> (dy, e)``: :attr:`rhs` and, from the same graph,
-        ``e = [u of (9) (Q n); ||Ytil|| of (7), (13)]`` (the norm only with
-        ``leader_info: observer``), which depend on ``t, y, p`` only. The compiled loop emits
-        ``e`` at the stored steps as a by-product of its last evaluation of each step."""
-        tt, y, yd, z, p, dy, e = self._symbols
-        f = ca.Function("network_rhs_emit_p", [tt, y, yd, z, p], [dy, e],
-                        ["t", "y", "y_delayed", "z", "p"], ["dy", "e"])  # fmt: skip
-        return f.expand() if self.rhs.is_a("SXFunction") else f
-
     def bind(self, scenario: Scenario) -> NetworkModel:
         """The model of ``scenario`` (same structure, :attr:`key`): its ``p``, ``y0``, ``alpha``."""
         alpha, y0 = _orders_and_initial(scenario, self.layout)
@@ -555,14 +544,11 @@ def build_formulation(
 
     controls = ca.Function("network_controls_p", [tt, y, pv], [ca.vec(U)], ["t", "y", "p"],
                            ["u"])  # fmt: skip
-    emit = ca.vec(U)
-    if scenario.controller.leader_info == "observer":
-        emit = ca.vertcat(emit, ca.norm_fro(Ytil))
     if expand:
         rhs, rhs_plant, g_fun = rhs.expand(), rhs_plant.expand(), g_fun.expand()
         controls = controls.expand()
     return Formulation(
         key=key, layout=lay, parameters=par, rhs=rhs, rhs_plant=rhs_plant, controls=controls,
         g=g_fun, delay=delay, window=window, has_delay=has_delay, has_window=has_window,
-        neighbors=neighbors, faults=faults, _symbols=(tt, y, yd, z, pv, dy, emit),
+        neighbors=neighbors, faults=faults, _symbols=(tt, y, yd, z, pv, dy, ca.vec(U), ytil),
     )  # fmt: skip
