@@ -639,10 +639,14 @@ def _replace(path: Path, data: bytes) -> None:
 
 
 def _damage(libs: list[Path]) -> None:
-    """The first library replaced by a foreign ELF (another cached library: it loads, but has
-    none of the expected symbols), the second by random bytes, a third (if any) emptied."""
-    _replace(libs[0], libs[-1].read_bytes())
-    _replace(libs[1], np.random.default_rng(0).bytes(4096))
+    """The first library replaced by a foreign ELF (another cached library, or with one only a
+    Python extension: it loads, but has none of the expected symbols), the second (if any) by
+    random bytes, a third (if any) emptied."""
+    import _ctypes
+
+    _replace(libs[0], (libs[-1] if len(libs) > 1 else Path(_ctypes.__file__)).read_bytes())
+    if len(libs) > 1:
+        _replace(libs[1], np.random.default_rng(0).bytes(4096))
     if len(libs) > 2:
         _replace(libs[2], b"")
 
@@ -661,7 +665,8 @@ def test_a_damaged_cached_library_is_rebuilt(tmp_path, capsys, monkeypatch, extr
     cmd = ["simulate", "repaired", "--t-end", "0.02", "--no-plots", *extra]
     assert run_inproc([*cmd, "--out", str(tmp_path / "warm")], capsys).code == 0
     libs = sorted((tmp_path / "cache" / under).rglob("*.so"))
-    assert len(libs) >= 2 and all(verified_library(p) for p in libs)
+    # the solver's loop emits the controls itself (one library), codegen builds several
+    assert len(libs) >= (1 if under == "fde" else 2) and all(verified_library(p) for p in libs)
     _damage(libs)
     assert not any(verified_library(p) for p in libs[:2])
     res = run_limited([*cmd, "--out", str(tmp_path / "again")], tmp_path)  # a fresh dlopen
