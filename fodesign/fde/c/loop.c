@@ -172,12 +172,25 @@ static void lags(const fde_data *d, fde_int m, fde_int r, double *restrict yp,
     }
 }
 
+/* H_l[j] <- q_l^B H_l[j] + sum_i q_l^(B-1-i) old_i[j] for j in [j0, j1): the sum in a register,
+ * i = 0, 1, .. in order (the operations of a row accumulator, without its loads and stores);
+ * inlined with the constant B = 8 (LOCAL) the i loop unrolls and the j loop vectorises */
+static inline void fold(double *restrict H, const double *restrict old, const double *El,
+                        double qB, fde_int dim, fde_int j0, fde_int j1, fde_int B) {
+    fde_int i, j;
+    for (j = j0; j < j1; ++j) {
+        double a = El[0] * old[j];
+        for (i = 1; i < B; ++i) a += El[i] * old[i * dim + j];
+        H[j] = H[j] * qB + a;
+    }
+}
+
 /* R[m mod 2B] = f_m; at the end of a block the block before leaves the ring for the modes:
- * H_l <- q_l^B H_l + sum_i q_l^(B-1-i) f_i (acc: one row, contiguous in j) */
-static void push(fde_data *d, fde_int m, const double *fy, double *acc) {
+ * H_l <- q_l^B H_l + sum_i q_l^(B-1-i) f_i */
+static void push(fde_data *d, fde_int m, const double *fy) {
     const fde_int dim = d->dim, B = d->B, K = d->K, s = m % (2 * B);
     double *R = d->Z + K * dim;
-    fde_int l, i, j;
+    fde_int l, j;
     memcpy(R + s * dim, fy, (size_t)dim * sizeof(double));
     for (j = 0; j < dim; ++j) {
         const double a = fabs(fy[j]);
@@ -191,14 +204,12 @@ static void push(fde_data *d, fde_int m, const double *fy, double *acc) {
         for (j0 = 0; j0 < dim; j0 += FDE_JB) {
             const fde_int j1 = j0 + FDE_JB < dim ? j0 + FDE_JB : dim;
             for (l = 0; l < K; ++l) {
-                double *restrict H = d->Z + l * dim;
+                double *H = d->Z + l * dim;
                 const double *El = d->E + l * B, qB = d->qB[l];
-                for (j = j0; j < j1; ++j) acc[j] = El[0] * old[j];
-                for (i = 1; i < B; ++i) {
-                    const double e = El[i], *restrict oi = old + i * dim;
-                    for (j = j0; j < j1; ++j) acc[j] += e * oi[j];
-                }
-                for (j = j0; j < j1; ++j) H[j] = H[j] * qB + acc[j];
+                if (B == 8)
+                    fold(H, old, El, qB, dim, j0, j1, 8);
+                else
+                    fold(H, old, El, qB, dim, j0, j1, B);
             }
         }
     }
@@ -292,7 +303,7 @@ int fde_run(fde_data *d, fde_int m0, fde_int m1) {
             break;
         }
         store(d, m, r, y);
-        push(d, m, fy, k.gy + dim);
+        push(d, m, fy);
     }
     fun_free(&k.f);
 #ifdef FDE_G
