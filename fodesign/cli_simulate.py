@@ -43,8 +43,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from fodesign.simulation import simulate, text_progress
 
     # validate every option before anything is built or written
+    tol = None if isinstance(args.soe_tol, str) else args.soe_tol  # a rule's name: checked
     positive_options(("--t-end", args.t_end), ("--step", args.step),
-                     ("--max-memory", args.max_memory), ("--soe-tol", args.soe_tol))  # fmt: skip
+                     ("--max-memory", args.max_memory), ("--soe-tol", tol))  # fmt: skip
     if args.save_every is not None:
         integer(args.save_every, "--save-every", lo=1)
     scenario = load_scenario(args.scenario)
@@ -179,6 +180,13 @@ def _simulate_option(exc: FodesignError, args: argparse.Namespace) -> str:
     return {"save_every": "--save-every", "engine": "--engine"}.get(exc.field, exc.field)
 
 
+def _soe_tol_arg(text: str) -> float | str:
+    """``--soe-tol``: a number, or a rule's name (``auto``); argparse reports anything else."""
+    from fodesign.solver_names import SOE_TOL_RULES
+
+    return text if text in SOE_TOL_RULES else float(text)
+
+
 def add_simulate(sub) -> None:
     """The ``fodesign simulate`` subcommand."""
     r = sub.add_parser(
@@ -192,7 +200,7 @@ def add_simulate(sub) -> None:
     r.add_argument("--t-end", type=float, metavar="T", help="final time [s] (scenario's default)")
     r.add_argument("--step", type=float, metavar="H", help="time step [s] (scenario's default)")
     from fodesign.simulation.controllers import CONTROLLERS  # ids only: loads no solver
-    from fodesign.solver_names import ENGINES, HISTORIES, HISTORY_CHOICES, METHODS
+    from fodesign.solver_names import ENGINES, HISTORIES, HISTORY_CHOICES, METHODS, SOE_TOL_RULES
 
     r.add_argument("--method", choices=list(METHODS), help="solver (scenario's default)")
     r.add_argument("--history", choices=list(HISTORY_CHOICES),
@@ -201,9 +209,10 @@ def add_simulate(sub) -> None:
                    + "; auto: fft when it fits the memory, else soe")  # fmt: skip
     r.add_argument(
         "--soe-tol",
-        type=float,
+        type=_soe_tol_arg,
         metavar="TOL",
-        help="relative kernel tolerance of --history soe (solver's default 1e-10)",
+        help="relative kernel tolerance of --history soe (solver's default 1e-10), or auto: "
+        + SOE_TOL_RULES["auto"],
     )
     r.add_argument("--engine", choices=list(ENGINES), default="auto",
                    help="where the solver's time loop runs: auto (default; C for --history soe "

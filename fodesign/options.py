@@ -115,3 +115,16 @@ def name(value: object, field: str) -> str:
             field, f"expected a name of at most {MAX_NAME} letters, digits and _, got {echo(value)}"
         )
     return value
+
+
+def soe_tol_value(value: object, field: str) -> float | str:
+    """``soe_tol``: a number in [SOE_TOL_MIN, SOE_TOL_MAX], or a rule's name
+    (:data:`fodesign.solver_names.SOE_TOL_RULES`, e.g. ``"auto"``)."""
+    from fodesign.solver_names import SOE_TOL_MAX, SOE_TOL_MIN, SOE_TOL_RULES
+
+    if isinstance(value, str):
+        if value not in SOE_TOL_RULES:
+            raise ScenarioError(field, f"expected a number or one of {list(SOE_TOL_RULES)}, "
+                                f"got {echo(value)}")  # fmt: skip
+        return value
+    return number(value, field, lo=SOE_TOL_MIN, hi=SOE_TOL_MAX)

@@ -35,3 +35,10 @@ WINDOW_POLICIES: tuple[str, ...] = ("error", "abs", "clip")
 
 #: Range of the relative kernel tolerance ``soe_tol`` of the short-memory history.
 SOE_TOL_MIN, SOE_TOL_MAX = 1e-13, 1e-2
+
+#: Names ``soe_tol`` accepts instead of a number (``fde.SOE_TOL_RULES``), with their line of
+#: help: a tolerance derived from the run's step and orders.
+SOE_TOL_RULES: dict[str, str] = {
+    "auto": "1e-2 h^p, p the method's order at the largest alpha: well below the method's own "
+    "error at the step",
+}

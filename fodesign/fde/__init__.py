@@ -13,6 +13,7 @@ Knows nothing about agents or scenarios.
 from .base import (
     HISTORIES,
     METHODS,
+    SOE_TOL_RULES,
     WINDOW_POLICIES,
     BlowUp,
     HistoryKind,
@@ -30,6 +31,7 @@ from .solve import solve
 __all__ = [
     "HISTORIES",
     "METHODS",
+    "SOE_TOL_RULES",
     "WINDOW_POLICIES",
     "BlowUp",
     "DelayError",

@@ -179,6 +179,13 @@ def register_history(kind: HistoryKind) -> HistoryKind:
     return HISTORIES.register(kind.name, kind, doc=kind.doc)
 
 
+#: Rules that derive ``soe_tol`` from the run (``solve(soe_tol=name)``):
+#: ``rule(method, h, orders) -> tol`` (names in :data:`fodesign.solver_names.SOE_TOL_RULES`).
+SOE_TOL_RULES: Registry[Callable[[str, float, list[float]], float]] = Registry(
+    "soe_tol rule", "soe_tol"
+)
+
+
 def compiled_loop_requirement() -> str:
     """``"method 'pece' and history 'soe'"``: what ``engine="c"`` runs, from the registries."""
 

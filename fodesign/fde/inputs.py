@@ -15,7 +15,7 @@ import numpy as np
 
 from fodesign import options
 from fodesign.errors import ScenarioError
-from fodesign.solver_names import ENGINES, SOE_TOL_MAX, SOE_TOL_MIN
+from fodesign.solver_names import ENGINES, SOE_TOL_MAX, SOE_TOL_MIN, SOE_TOL_RULES
 
 from .base import HISTORIES, METHODS, WINDOW_POLICIES
 from .exceptions import FdeInputError
@@ -85,7 +85,7 @@ class Options:
     method: str
     correctors: int
     history: str
-    soe_tol: float
+    soe_tol: float | str
     memory_budget: float
     save_every: int
     window_policy: str
@@ -126,8 +126,11 @@ def check_options(
     names = [*HISTORIES, "auto"]
     if not isinstance(history, str) or history not in names:
         raise FdeInputError("history", f"expected one of {names}, got {history!r}")
-    soe_tol = positive("soe_tol", soe_tol)
-    if not SOE_TOL_MIN <= soe_tol <= SOE_TOL_MAX:
+    if isinstance(soe_tol, str):  # a rule's name (SOE_TOL_RULES): resolved once alpha is known
+        if soe_tol not in SOE_TOL_RULES:
+            raise FdeInputError("soe_tol", f"expected a number or one of {list(SOE_TOL_RULES)}, "
+                                f"got {soe_tol!r}")  # fmt: skip
+    elif not SOE_TOL_MIN <= (soe_tol := positive("soe_tol", soe_tol)) <= SOE_TOL_MAX:
         raise FdeInputError(
             "soe_tol", f"expected a value in [{SOE_TOL_MIN:g}, {SOE_TOL_MAX:g}], got {soe_tol!r}"
         )

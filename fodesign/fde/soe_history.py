@@ -27,7 +27,10 @@ import math
 
 import numpy as np
 
-from .base import HistoryKind, HistorySetup, register_history
+from fodesign.solver_names import SOE_TOL_MAX, SOE_TOL_MIN, SOE_TOL_RULES
+
+from .base import METHODS, HistoryKind, HistorySetup, register_history
+from .base import SOE_TOL_RULES as _RULES
 from .soe import kernel_on, soe_nodes
 from .weights import kernels as _kernels
 from .weights import trapezoid_start_weights, trapezoid_weights
@@ -196,3 +199,23 @@ SOE = register_history(
         memory=_memory,
     )
 )
+
+#: Safety factor of the ``auto`` tolerance: the kernel's error stays 100x below the method's.
+AUTO_SAFETY = 1e-2
+
+
+def auto_soe_tol(method: str, h: float, orders: list[float]) -> float:
+    r"""``soe_tol: auto``: ε = 10⁻² · h^p, p = ``METHODS[method].order(max(orders))``.
+
+    The method's own error at step h is O(h^p) (``pece``: p = 1 + α, Diethelm-Ford-Freed;
+    ``trapezoid`` alike), in the units of y's scale T^α/Γ(α+1)·max|f|; the short memory adds
+    at most ε times that scale to each lag sum (module doc, ``history_error_bound``), so
+    ε = 10⁻² h^p keeps it two orders below the method's error. The largest order gives the
+    largest p, the smallest error, hence the tolerance that suits every component. Clipped to
+    [SOE_TOL_MIN, SOE_TOL_MAX] = [1e-13, 1e-2].
+    """
+    p = float(METHODS[method].order(max(float(a) for a in orders)))
+    return min(SOE_TOL_MAX, max(SOE_TOL_MIN, AUTO_SAFETY * float(h) ** p))
+
+
+_RULES.register("auto", auto_soe_tol, doc=SOE_TOL_RULES["auto"])

@@ -6,6 +6,7 @@ what is kept of the trajectory in :mod:`.output`; here: set-up, the time loop an
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -22,6 +23,7 @@ from . import trapezoid as _trapezoid  # noqa: F401  (registers "trapezoid")
 from .base import (
     HISTORIES,
     METHODS,
+    SOE_TOL_RULES,
     BlowUp,
     HistorySetup,
     Solution,
@@ -61,7 +63,7 @@ def solve(
     jac: Callable[..., Any] | None = None,
     bound: float = 1e12,
     history: str = "fft",
-    soe_tol: float = SOE_TOL,
+    soe_tol: float | str = SOE_TOL,
     memory_budget: float = MEMORY_BUDGET,
     save_every: int = 1,
     window_policy: str = "error",
@@ -127,7 +129,12 @@ def solve(
         approximated weight) and ``history_error_bound`` (bound on the error of each lag sum,
         ε·T^α/Γ(α+1)·max|f|).
     soe_tol
-        Relative tolerance of the SOE kernel, in [1e-13, 1e-2] (only used by ``"soe"``).
+        Relative tolerance of the SOE kernel, in [1e-13, 1e-2] (only used by ``"soe"``), or
+        the name of a rule in :data:`fodesign.fde.SOE_TOL_RULES`: ``"auto"`` takes
+        ε = 10⁻² h^p, p the method's order at the largest α (``pece``: 1 + α), well below
+        the method's own error at step h (:func:`fodesign.fde.soe_history.auto_soe_tol`).
+        ``stats['soe_tol']`` is the tolerance used, ``stats['soe_tol_rule']`` the rule
+        (``"fixed"`` for a number).
     memory_budget
         Bytes the full history may take under ``"auto"`` (default 1 GiB; the estimate is
         ``HISTORIES[name].memory(N, dim, n_orders, soe_tol)``, in ``stats``).  The returned
@@ -182,7 +189,11 @@ def solve(
     N = _steps(opts.t_end, h)
     meth = METHODS[opts.method]
     runs, orders = _order_runs(al)
+    rule = opts.soe_tol if isinstance(opts.soe_tol, str) else "fixed"
+    if rule != "fixed":  # a rule of the step and the orders (SOE_TOL_RULES)
+        opts = dataclasses.replace(opts, soe_tol=SOE_TOL_RULES[rule](opts.method, h, orders))
     stats = _new_stats(opts, N, dim, len(orders))
+    stats["soe_tol_rule"] = rule
     lib = _compiled_loop(opts, f, g, dim, delay is not None or window is not None, stats)
     out = Output(N, y0a, opts.save_every, h, observe)
     if lib is not None and lib.fns is not None and lib.fns.n_emit:

@@ -20,8 +20,6 @@ from fodesign.scenario.model import (
 from fodesign.solver_names import (  # the solver's names, once (not the solver itself)
     HISTORY_CHOICES,
     METHODS,
-    SOE_TOL_MAX,
-    SOE_TOL_MIN,
     WINDOW_POLICIES,
 )
 
@@ -215,5 +213,5 @@ def simulation_section(raw: object) -> SimulationSpec:
         history=options.choice(d.get("history", "fft"), "simulation.history",
                                list(HISTORY_CHOICES)),
         soe_tol=(None if d.get("soe_tol") is None else
-                 number(d["soe_tol"], "simulation.soe_tol", lo=SOE_TOL_MIN, hi=SOE_TOL_MAX)),
+                 options.soe_tol_value(d["soe_tol"], "simulation.soe_tol")),
     )  # fmt: skip

@@ -201,9 +201,10 @@ class SimulationSpec:
     window_policy: str
     blowup_bound: float
     #: Caputo history of the solver (a name in ``fodesign.fde.HISTORIES`` or ``"auto"``) and
-    #: the relative kernel tolerance of ``"soe"`` (None: the solver's default).
+    #: the relative kernel tolerance of ``"soe"`` (None: the solver's default; a rule's name,
+    #: ``"auto"``: derived from the step and the orders, ``fodesign.fde.SOE_TOL_RULES``).
     history: str = "fft"
-    soe_tol: float | None = None
+    soe_tol: float | str | None = None
 
 
 #: How the active mode is chosen at each switching instant (``topology.switching.sequence``).

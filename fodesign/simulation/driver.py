@@ -46,7 +46,7 @@ from fodesign.fde import (
     compiled_loop_requirement,
     solve,
 )
-from fodesign.options import choice, integer, number, positive
+from fodesign.options import choice, integer, positive, soe_tol_value
 from fodesign.scenario.model import Scenario
 from fodesign.simulation.controllers import Callables, build_loop, resolve_controller
 from fodesign.simulation.diagnosis import blowup_record
@@ -59,7 +59,7 @@ from fodesign.simulation.resources import (
 )
 from fodesign.simulation.result import Trajectory
 from fodesign.simulation.switching import observer_error_norm, routed_loop
-from fodesign.solver_names import HISTORY_CHOICES, SOE_TOL_MAX, SOE_TOL_MIN
+from fodesign.solver_names import HISTORY_CHOICES
 from fodesign.symbolic.network import build_network, layout_of
 
 __all__ = ["MAX_CORRECTORS", "simulate"]
@@ -111,9 +111,11 @@ def simulate(
         integration of (1)), ``"naive"``, ``"soe"`` (short memory: sum-of-exponentials
         recurrences with a certified error bound, O(1) memory in the number of steps) -- or
         ``"auto"`` (``"fft"`` when its estimate fits ``memory_limit``, else ``"soe"``).
-    soe_tol : float, optional
+    soe_tol : float or str, optional
         Relative kernel tolerance of ``"soe"`` (default ``scenario.simulation.soe_tol``, else
-        the solver's ``fodesign.fde.solve.SOE_TOL``).
+        the solver's ``fodesign.fde.solve.SOE_TOL``), or ``"auto"``: derived from the step
+        and the orders, 10⁻² h^(1+α_max) for ``pece`` (:data:`fodesign.fde.SOE_TOL_RULES`);
+        ``solver_stats`` records ``soe_tol`` and ``soe_tol_rule``.
     save_every : int
         Keep every ``save_every``-th step (and the last computed one) in the Trajectory; the
         solver still uses every step. For long runs, to keep files small. With ``"soe"`` the
@@ -240,10 +242,10 @@ def grid_step(t_end: float, step: float) -> float:
     return step if abs(t_end / step - n) <= 1e-9 * max(1.0, n) else t_end / n
 
 
-def _soe_tol(value) -> float | None:
+def _soe_tol(value) -> float | str | None:
     if value is None:
         return None
-    return number(value, "soe_tol", lo=SOE_TOL_MIN, hi=SOE_TOL_MAX)
+    return soe_tol_value(value, "soe_tol")
 
 
 def _compiled_likely(what, scenario: Scenario, opt: dict, engine: str) -> bool:

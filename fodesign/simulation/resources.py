@@ -128,7 +128,7 @@ class Estimate:
 
 
 def estimate_run(t_end: float, step: float, states: int, *, evals_per_step: float = 2.0,
-                 history: str = "fft", soe_tol: float | None = None, save_every: int = 1,
+                 history: str = "fft", soe_tol: float | str | None = None, save_every: int = 1,
                  n_orders: int = 1, compiled: bool = False) -> Estimate:  # fmt: skip
     """Estimate of a run of ``ceil(t_end / step)`` steps with ``states`` states.
 
@@ -151,7 +151,9 @@ def estimate_run(t_end: float, step: float, states: int, *, evals_per_step: floa
                 + saved * BYTES_PER_KEPT_ROW_STATE * states + block)  # fmt: skip
         return Estimate(steps=float(steps), states=int(states), bytes=need, seconds=secs,
                         history=history)  # fmt: skip
-    tol = SOE_TOL if soe_tol is None else float(soe_tol)
+    # a rule's tolerance (soe_tol: auto) is known once the solver has the orders: estimated at
+    # the default's (auto takes fewer modes at the usual steps, h >= 1e-5)
+    tol = SOE_TOL if soe_tol is None or isinstance(soe_tol, str) else float(soe_tol)
     n = int(min(steps, 1e15))  # the mode count grows like log(T/h): capped, still arithmetic
     hist = float(HISTORIES["soe"].memory(n, int(states), int(n_orders), tol))
     modes = hist / (8.0 * max(int(states), 1))  # ~K + local part per state

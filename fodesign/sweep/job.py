@@ -24,7 +24,8 @@ class RunOptions:
 
     ``band`` and ``transient`` are the metrics' settling band and transient window
     (:mod:`fodesign.metrics`); ``samples`` bounds the saved samples per case
-    (:func:`~fodesign.sweep.worker.save_every`); ``base_text`` is the base scenario's YAML.
+    (:func:`~fodesign.sweep.worker.save_every`); ``base_text`` is the base scenario's YAML;
+    ``soe_tol`` the campaign's kernel tolerance (None: the base scenario's).
     """
 
     base_text: str
@@ -38,6 +39,7 @@ class RunOptions:
     history: str
     band: float = BAND
     transient: float = TRANSIENT
+    soe_tol: float | str | None = None
 
     @classmethod
     def of(cls, campaign: Campaign) -> RunOptions:
@@ -45,7 +47,7 @@ class RunOptions:
         return cls(base_text=campaign.base_text, t_end=campaign.t_end, step=campaign.step,
                    method=campaign.method, controller=campaign.controller,
                    faults=campaign.faults, seed=campaign.seed, samples=campaign.samples,
-                   history=campaign.history)  # fmt: skip
+                   history=campaign.history, soe_tol=campaign.soe_tol)  # fmt: skip
 
 
 @dataclass(frozen=True)

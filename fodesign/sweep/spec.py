@@ -40,7 +40,7 @@ from importlib import resources
 from pathlib import Path
 
 from fodesign.errors import ScenarioError, echo
-from fodesign.options import integer, name, positive
+from fodesign.options import integer, name, positive, soe_tol_value
 from fodesign.scenario.load import parse_yaml, scenario_from_data, scenario_text
 from fodesign.sweep.distributions import DISTRIBUTIONS
 
@@ -53,6 +53,7 @@ BUILTIN_PACKAGE = "fodesign.sweep.builtin"
 TOP_KEYS = {
     "name", "description", "base", "t_end", "step", "method", "controller", "faults", "seed",
     "cases", "vary", "grid", "samples", "summary", "history", "engine", "fingerprint",
+    "soe_tol",
 }  # fmt: skip
 #: Metrics a summary map may show (keys of ``RunMetrics.as_dict()``).
 METRICS = (
@@ -102,6 +103,9 @@ class Campaign:
     #: for cases that differ in numbers only (:mod:`fodesign.symbolic.parameters`).
     history: str = "soe"
     engine: str = "auto"
+    #: The soe kernel's tolerance: a number, a rule's name (``auto``: from the step and the
+    #: orders, ``fodesign.fde.SOE_TOL_RULES``) or None (the base scenario's, else 1e-10).
+    soe_tol: float | str | None = None
 
     def __repr__(self) -> str:
         return (f"Campaign({self.name!r} on {self.base!r}: {self.n_cases} cases = {self.cases} "
@@ -146,7 +150,7 @@ class Campaign:
             "cases": self.cases, "vary": vary, "grid": {p: list(v) for p, v in self.grid},
             "samples": self.samples, "summary": {"metric": self.metric, "worst": self.worst},
             "history": self.history, "engine": self.engine,
-        }  # fmt: skip
+        } | ({} if self.soe_tol is None else {"soe_tol": self.soe_tol})  # fmt: skip
 
     @property
     def fingerprint(self) -> str:
@@ -403,6 +407,7 @@ def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
         worst=integer(summary.get("worst", 5), "summary.worst", lo=0, hi=100),
         samples=integer(d.get("samples", 10_000), "samples", lo=2), history=history,
         engine=engine,
+        soe_tol=None if d.get("soe_tol") is None else soe_tol_value(d["soe_tol"], "soe_tol"),
     )  # fmt: skip
     return camp
 

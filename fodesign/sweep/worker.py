@@ -83,7 +83,7 @@ def run_case(job: CaseJob) -> dict:
             traj = fodesign.simulate(scenario, controller=opts.controller, faults=opts.faults,
                                      t_end=opts.t_end, step=opts.step, method=opts.method,
                                      save_every=every, history=opts.history,
-                                     engine=job.engine)  # fmt: skip
+                                     soe_tol=opts.soe_tol, engine=job.engine)  # fmt: skip
         finally:  # only a campaign's cases share stencils (an in-process client, a test)
             compiled_loop.STENCIL_CACHE_BYTES = before
         stats = traj.options.get("solver_stats", {})

@@ -85,3 +85,35 @@ def test_engine_c_without_a_compiler_exits_2(tmp_path):
     assert res.returncode == 2, res.stderr
     assert "error: engine:" in res.stderr and "compiler" in res.stderr
     assert not out.exists()
+
+
+def test_campaign_soe_tol_auto_reaches_the_solver(tmp_path, monkeypatch):
+    """``soe_tol: auto`` in a campaign: the case's solver derives its tolerance from the step
+    and the orders (recorded in its solver_stats)."""
+    import fodesign
+    from fodesign.sweep.runner import jobs
+    from fodesign.sweep.spec import load_campaign
+    from fodesign.sweep.worker import run_case
+
+    camp = load_campaign(write_campaign(tmp_path, NUMBERS + "soe_tol: auto\n"))
+    assert camp.soe_tol == "auto" and camp.resolved()["soe_tol"] == "auto"
+    seen = []
+    simulate = fodesign.simulate
+
+    def spy(*args, **kwargs):
+        traj = simulate(*args, **kwargs)
+        seen.append(traj.options["solver_stats"])
+        return traj
+
+    monkeypatch.setattr(fodesign, "simulate", spy)
+    row = run_case(jobs(camp, [0])[0])
+    assert row["status"] == "ok", row["message"]
+    assert seen[0]["soe_tol_rule"] == "auto" and 1e-10 < seen[0]["soe_tol"] < 1e-6
+
+
+def test_bad_soe_tol_exits_2(tmp_path):
+    camp = write_campaign(tmp_path, NUMBERS + "soe_tol: loose\n")
+    out = tmp_path / "out"
+    res = _sweep([str(camp), "--out", str(out)])
+    assert res.returncode == 2, res.stderr
+    assert "error: soe_tol:" in res.stderr and "auto" in res.stderr and not out.exists()
