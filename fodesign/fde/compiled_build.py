@@ -18,6 +18,7 @@ import hashlib
 import os
 import tempfile
 import threading
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -105,11 +106,42 @@ def _vector_in(fn, k: int, n: int) -> bool:
     return sp.is_dense() and sp.numel() == n and (sp.size1() == 1 or sp.size2() == 1)
 
 
+#: Wrapped Functions per (f's and g's CasADi Function, dim, ...): a campaign's cases hand the
+#: solver the same formulation's Functions with other numbers (the entries hold fc and gc, so
+#: their ids are not reused while cached).
+_WRAPPED: OrderedDict = OrderedDict()
+_WRAPPED_SIZE = 16
+
+
 def rhs_functions(f: Any, g: Any | None, dim: int, *, delayed: bool) -> RhsFunctions | str:
-    """The wrapped Functions, or a one-line reason why ``f`` / ``g`` cannot be compiled."""
+    """The wrapped Functions, or a one-line reason why ``f`` / ``g`` cannot be compiled
+    (wrapped once per formulation and process; ``params`` are the call's)."""
+    fc, gc = casadi_of(f), casadi_of(g)
+    ask = (id(fc), id(gc), g is None, dim, delayed, int(getattr(f, "casadi_emit", 0) or 0),
+           np.shape(getattr(f, "casadi_params", ())))  # fmt: skip
+    with _LOCK:
+        hit = _WRAPPED.get(ask)
+        if hit is not None and hit[0] is fc and hit[1] is gc:
+            _WRAPPED.move_to_end(ask)
+            fns = hit[2]
+            return RhsFunctions(fns.f, fns.g, _params(f, fns.f), fns.n_emit)
+    fns = _wrap(f, g, fc, dim, delayed=delayed)
+    if fc is not None and not isinstance(fns, str):
+        with _LOCK:
+            _WRAPPED[ask] = (fc, gc, fns)
+            while len(_WRAPPED) > _WRAPPED_SIZE:
+                _WRAPPED.popitem(last=False)
+    return fns
+
+
+def _params(f: Any, F: Any) -> np.ndarray:
+    raw = getattr(f, "casadi_params", None) if F.numel_in(4) else None
+    return np.ascontiguousarray(np.asarray(raw if raw is not None else (), dtype=float))
+
+
+def _wrap(f: Any, g: Any | None, fc: Any, dim: int, *, delayed: bool) -> RhsFunctions | str:
     import casadi as ca
 
-    fc = casadi_of(f)
     if fc is None:
         return "f is not a CasADi Function (nor carries one as .casadi_function)"
     n_in = fc.n_in()
@@ -198,7 +230,25 @@ def _flags_key(cmd: list[str]) -> str:
     return " ".join([*cmd, *flags]) + native
 
 
+_KEYS: OrderedDict = OrderedDict()
+
+
 def _key(fns: RhsFunctions, cmd: list[str]) -> str:
+    """The cache key (once per wrapped Functions and compiler: serializing f costs ~5 ms)."""
+    ask = (id(fns.f), id(fns.g), tuple(cmd))
+    with _LOCK:
+        hit = _KEYS.get(ask)
+        if hit is not None and hit[0] is fns.f and hit[1] is fns.g:
+            return hit[2]
+    key = _compute_key(fns, cmd)
+    with _LOCK:
+        _KEYS[ask] = (fns.f, fns.g, key)
+        while len(_KEYS) > _WRAPPED_SIZE:
+            _KEYS.popitem(last=False)
+    return key
+
+
+def _compute_key(fns: RhsFunctions, cmd: list[str]) -> str:
     import casadi as ca
 
     h = hashlib.sha256()

@@ -24,6 +24,7 @@ thread for the run (``threadpoolctl``), and changes nothing at import time.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -31,7 +32,7 @@ from typing import Any
 
 import numpy as np
 import sympy as sp
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from fodesign.errors import ScenarioError
 from fodesign.fde import (
@@ -180,7 +181,7 @@ def simulate(
     loop = routed_loop(build_loop, what, scenario, faults=faults, method=opt["method"],
                        step=opt["step"], t_end=opt["t_end"])  # fmt: skip
     options = {"controller": name, **opt, "blowup_bound": sim.blowup_bound, **loop.options}
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _blas_controller().limit(limits=1, user_api="blas"):
         t0 = time.perf_counter()
         try:
             sol = solve(
@@ -205,6 +206,13 @@ def simulate(
                                if isinstance(v, int | float | str)}  # fmt: skip
     options["solver_save_every"] = solver_every
     return _trajectory(scenario, loop, sol, name, options, wall)
+
+
+@functools.lru_cache(maxsize=1)
+def _blas_controller() -> ThreadpoolController:
+    """This process's thread pools, found once (``threadpool_limits`` scans the loaded
+    libraries at every call: ~5-10 ms a run, a campaign case's share of set-up)."""
+    return ThreadpoolController()
 
 
 def _options(sim, *, t_end, step, method, correctors, window_policy, save_every, faults,
