@@ -13,7 +13,10 @@ case
     warm worker process, :func:`fodesign.sweep.worker.run_case` wall time: *old* = the network
     rebuilt per case (the process caches emptied first), ``history: fft``, the Python loop --
     the path before issue 20; *new* = the campaign default (``history: soe``, ``engine:
-    auto``: the compiled loop of the cached formulation). Median of 3 cases each.
+    auto``: the compiled loop; run right after the clearing it builds the network again (the
+    protocol of the README's earlier numbers), then once more with the formulation cached (a
+    campaign's warm worker), and with ``soe_tol: auto``. Median of 3 cases each, the paths
+    interleaved case by case.
 campaign
     40 cases of the same variation on a 2-worker LocalCluster with a cold compile cache: how many
     formulations were compiled (``run.json`` ``engine``) and the wall time, against the old
@@ -88,26 +91,33 @@ def section_case(t_end: float) -> None:
     from fodesign.sweep.runner import jobs
     from fodesign.sweep.worker import run_case
 
-    old_c = _campaign(4, t_end, "history: fft\nengine: python\n")
-    new_c = _campaign(4, t_end)
-    old_j, new_j = jobs(old_c, list(range(4))), jobs(new_c, list(range(4)))
-    run_case(new_j[0])  # warm: imports, the formulation, the compiled loop (cache)
-    run_case(old_j[0])
-    old, new = [], []
-    for a, b in zip(old_j[1:], new_j[1:], strict=True):
+    old_c = _campaign(7, t_end, "history: fft\nengine: python\n")
+    new_c = _campaign(7, t_end)
+    auto_c = _campaign(7, t_end, "soe_tol: auto\n")
+    old_j, new_j, auto_j = (jobs(c, list(range(7))) for c in (old_c, new_c, auto_c))
+    for j in (new_j[0], auto_j[0], old_j[0]):  # warm: imports, formulation, compiled loop
+        run_case(j)
+    old, new, warm, auto = [], [], [], []
+    for a, b, c, d in zip(old_j[1:4], new_j[1:4], auto_j[1:4], new_j[4:], strict=True):
         _clear_process_caches()
         ra = run_case(a)
-        rb = run_case(b)
-        assert ra["status"] == rb["status"] == "ok", (ra["message"], rb["message"])
-        old.append(ra["wall_s"])
-        new.append(rb["wall_s"])
+        rb = run_case(b)  # after the clearing: builds the network again (the protocol so far)
+        rw = run_case(d)  # another case, the formulation cached: a campaign's warm worker
+        rc = run_case(c)
+        assert {r["status"] for r in (ra, rb, rw, rc)} == {"ok"}, (ra["message"], rb["message"])
+        for acc, r in ((old, ra), (new, rb), (warm, rw), (auto, rc)):
+            acc.append(r["wall_s"])
         rel = abs(ra["rmse"] - rb["rmse"]) / abs(ra["rmse"])
-        print(f"  case {a.index}: old {ra['wall_s']:.3f} s (solver {ra['solver_s']:.3f}), "
-              f"new {rb['wall_s']:.3f} s (solver {rb['solver_s']:.3f}, {rb['engine']} loop); "
-              f"rmse differs by {rel:.1e} relative")  # fmt: skip
-    mo, mn = statistics.median(old), statistics.median(new)
-    print(f"case (repaired, T = {t_end:g} s, warm worker): old {mo:.3f} s, new {mn:.3f} s: "
-          f"{mo / mn:.1f}x less wall time")  # fmt: skip
+        rel_auto = abs(ra["rmse"] - rc["rmse"]) / abs(ra["rmse"])
+        print(f"  case {a.index}: old {ra['wall_s']:.3f} s (solver {ra['solver_s']:.3f}); new "
+              f"{rb['wall_s']:.3f} s, formulation cached {rw['wall_s']:.3f} s (solver "
+              f"{rw['solver_s']:.3f}, {rw['engine']} loop), soe_tol auto {rc['wall_s']:.3f} s "
+              f"(solver {rc['solver_s']:.3f}); rmse differs by {rel:.1e} and {rel_auto:.1e} "
+              "relative")  # fmt: skip
+    mo, mn, mw, ma = (statistics.median(v) for v in (old, new, warm, auto))
+    print(f"case (repaired, T = {t_end:g} s): old {mo:.3f} s; new {mn:.3f} s ({mo / mn:.1f}x); "
+          f"formulation cached {mw:.3f} s ({mo / mw:.1f}x); with soe_tol: auto {ma:.3f} s "
+          f"({mo / ma:.1f}x)")  # fmt: skip
 
 
 def section_campaign(cases: int, t_end: float) -> None:
