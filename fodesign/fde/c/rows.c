@@ -1,8 +1,9 @@
 /* A CasADi-generated function h(t, y, p) evaluated at many rows: out[r] = h(t[r], Y[r], p).
  *
  * fodesign.fde.compiled_build.row_function compiles it with -DFDE_H=<name>; the simulator uses
- * it for the inputs u of (9) on the saved rows of a compiled run (the same CasADi graph as the
- * SX virtual machine evaluates, so the values agree to rounding).
+ * it for the inputs u of (9) on the saved rows of a compiled run that emitted none (a thinned
+ * run that blew up; the loop emits them otherwise). It is the same CasADi graph as the SX
+ * virtual machine evaluates, so the values agree to rounding.
  */
 #include <stdlib.h>
 
