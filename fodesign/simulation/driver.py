@@ -304,7 +304,8 @@ def _trajectory(scenario, loop, sol, name, options, wall) -> Trajectory:
     keep = np.arange(0, T, every)
     if keep[-1] != T - 1:
         keep = np.append(keep, T - 1)
-    t_s, Y_s = sol.t[keep], sol.y[keep]
+    # every row kept (the solver thinned, or save_every 1): the solver's arrays, not a copy
+    t_s, Y_s = (sol.t, sol.y) if every == 1 else (sol.t[keep], sol.y[keep])
     lay = layout_of(scenario)
     obs_err = None
     if sol.emitted is not None and len(keep) == len(sol.emitted):
