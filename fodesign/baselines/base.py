@@ -120,7 +120,7 @@ class BaselineFormulation:
     @cached_property
     def jac_y(self) -> ca.Function:
         """``(t, y, y_delayed, z, p) -> d rhs / d y``."""
-        tt, y, yd, z, p, dy = self._symbols
+        tt, y, yd, z, p, dy = self._symbols[:6]
         return ca.Function("baseline_jac_y", [tt, y, yd, z, p], [ca.jacobian(dy, y)],
                            ["t", "y", "y_delayed", "z", "p"], ["jac_y"])  # fmt: skip
 
@@ -303,5 +303,5 @@ def _build(scenario: Scenario, net, law: ca.Function, m: int, n_theta: int,
     return BaselineFormulation(
         key=key, layout=lay, size=size, rhs=rhs, g=g, delay=delay, window=window,
         controls=controls, has_delay=ext(net.has_delay), has_window=ext(net.has_window),
-        _symbols=(tt, y, yd, z, pv, dy),
+        _symbols=(tt, y, yd, z, pv, dy, ca.vec(U), None),
     )  # fmt: skip

@@ -19,6 +19,7 @@ import hashlib
 import os
 import tempfile
 import threading
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,7 +47,9 @@ from .exceptions import FdeInputError
 DRIVER = Path(__file__).with_name("c") / "loop.c"
 HEADER = DRIVER.with_name("loop.h")
 #: Bump when the emitted text changes for the same Functions.
-LOOP_VERSION = 4  # 2: f takes p; 3: loop.h, strict flags, native code; 4: generated at -O2
+#: 2: f takes the parameter vector p; 3: loop.h, strict flags, native code; 4: f's second
+#: output emitted at the stored steps; 5: CasADi's C at GENERATED_OPT
+LOOP_VERSION = 5
 #: The foundation's strict flags at -O3, and no FMA contraction, so the element-wise
 #: operations round as numpy's do (vectorising across entries reorders no sum).
 CFLAGS = (*(f for f in STRICT_CFLAGS if f != "-O2"), "-O3", "-ffp-contract=off")
@@ -74,6 +77,9 @@ class RhsFunctions:
     f: Any
     g: Any | None
     params: Any = None
+    #: entries of f's second output ``e(t, y, p)`` (0: f has one output), which the loop
+    #: writes at the stored steps (:attr:`fodesign.fde.Solution.emitted`)
+    n_emit: int = 0
 
 
 @dataclass(frozen=True)
@@ -85,6 +91,7 @@ class Loaded:
     params: Any
     key: str
     built: bool
+    fns: RhsFunctions | None = None
 
 
 #: Libraries this process compiled, and loads served by the cache (in process or on disk).
@@ -107,11 +114,42 @@ def _vector_in(fn, k: int, n: int) -> bool:
     return sp.is_dense() and sp.numel() == n and (sp.size1() == 1 or sp.size2() == 1)
 
 
+#: Wrapped Functions per (f's and g's CasADi Function, dim, ...): a campaign's cases hand the
+#: solver the same formulation's Functions with other numbers (the entries hold fc and gc, so
+#: their ids are not reused while cached).
+_WRAPPED: OrderedDict = OrderedDict()
+_WRAPPED_SIZE = 16
+
+
 def rhs_functions(f: Any, g: Any | None, dim: int, *, delayed: bool) -> RhsFunctions | str:
-    """The wrapped Functions, or a one-line reason why ``f`` / ``g`` cannot be compiled."""
+    """The wrapped Functions, or a one-line reason why ``f`` / ``g`` cannot be compiled
+    (wrapped once per formulation and process; ``params`` are the call's)."""
+    fc, gc = casadi_of(f), casadi_of(g)
+    ask = (id(fc), id(gc), g is None, dim, delayed, int(getattr(f, "casadi_emit", 0) or 0),
+           np.shape(getattr(f, "casadi_params", ())))  # fmt: skip
+    with _LOCK:
+        hit = _WRAPPED.get(ask)
+        if hit is not None and hit[0] is fc and hit[1] is gc:
+            _WRAPPED.move_to_end(ask)
+            fns = hit[2]
+            return RhsFunctions(fns.f, fns.g, _params(f, fns.f), fns.n_emit)
+    fns = _wrap(f, g, fc, dim, delayed=delayed)
+    if fc is not None and not isinstance(fns, str):
+        with _LOCK:
+            _WRAPPED[ask] = (fc, gc, fns)
+            while len(_WRAPPED) > _WRAPPED_SIZE:
+                _WRAPPED.popitem(last=False)
+    return fns
+
+
+def _params(f: Any, F: Any) -> np.ndarray:
+    raw = getattr(f, "casadi_params", None) if F.numel_in(4) else None
+    return np.ascontiguousarray(np.asarray(raw if raw is not None else (), dtype=float))
+
+
+def _wrap(f: Any, g: Any | None, fc: Any, dim: int, *, delayed: bool) -> RhsFunctions | str:
     import casadi as ca
 
-    fc = casadi_of(f)
     if fc is None:
         return "f is not a CasADi Function (nor carries one as .casadi_function)"
     n_in = fc.n_in()
@@ -130,12 +168,18 @@ def rhs_functions(f: Any, g: Any | None, dim: int, *, delayed: bool) -> RhsFunct
         return f"f: expected dense inputs of sizes {sizes}"
     if fc.n_out() < 1 or fc.numel_out(0) != dim:
         return f"f: expected a first output of {dim} entries"
+    n_emit = int(getattr(f, "casadi_emit", 0) or 0)
+    if n_emit and (fc.n_out() < 2 or fc.numel_out(1) != n_emit):
+        return f"f: expected a second output of {n_emit} entries (.casadi_emit)"
     t, y, yd, z = (ca.MX.sym(n, k) for n, k in (("t", 1), ("y", dim), ("yd", dim), ("z", dim)))
     p = ca.MX.sym("p", params.size)
     args = [t, y, yd, z, p][:n_in]
     args = [ca.reshape(a, fc.size1_in(k), fc.size2_in(k)) for k, a in enumerate(args)]
-    out = ca.densify(ca.reshape(fc.call(args)[0], dim, 1))
-    F = ca.Function("fde_f", [t, y, yd, z, p], [out])
+    res = fc.call(args)
+    outs = [ca.densify(ca.reshape(res[0], dim, 1))]
+    if n_emit:
+        outs.append(ca.densify(ca.reshape(res[1], n_emit, 1)))
+    F = ca.Function("fde_f", [t, y, yd, z, p], outs)
     G = None
     if g is not None:
         gc = casadi_of(g)
@@ -146,7 +190,7 @@ def rhs_functions(f: Any, g: Any | None, dim: int, *, delayed: bool) -> RhsFunct
         yg = ca.MX.sym("y", dim)
         arg = ca.reshape(yg, gc.size1_in(0), gc.size2_in(0))
         G = ca.Function("fde_g", [yg], [ca.densify(ca.reshape(gc.call([arg])[0], dim, 1))])
-    return RhsFunctions(F, G, params)
+    return RhsFunctions(F, G, params, n_emit)
 
 
 @functools.lru_cache(maxsize=8)
@@ -200,7 +244,25 @@ def _generated_object(src: Path, cmd: list[str], cc: str | None) -> Path:
     return compile_object(src, src.with_suffix(".o"), cc=cc, cflags=flags)
 
 
+_KEYS: OrderedDict = OrderedDict()
+
+
 def _key(fns: RhsFunctions, cmd: list[str]) -> str:
+    """The cache key (once per wrapped Functions and compiler: serializing f costs ~5 ms)."""
+    ask = (id(fns.f), id(fns.g), tuple(cmd))
+    with _LOCK:
+        hit = _KEYS.get(ask)
+        if hit is not None and hit[0] is fns.f and hit[1] is fns.g:
+            return hit[2]
+    key = _compute_key(fns, cmd)
+    with _LOCK:
+        _KEYS[ask] = (fns.f, fns.g, key)
+        while len(_KEYS) > _WRAPPED_SIZE:
+            _KEYS.popitem(last=False)
+    return key
+
+
+def _compute_key(fns: RhsFunctions, cmd: list[str]) -> str:
     import casadi as ca
 
     h = hashlib.sha256()
@@ -265,7 +327,7 @@ def load(fns: RhsFunctions, *, cc: str | None = None) -> Loaded:
 
     lib, built = _cached_library(key, "libfdeloop.so", build)
     check_abi(lib)
-    return Loaded(lib=lib, params=fns.params, key=key, built=built)
+    return Loaded(lib=lib, params=fns.params, key=key, built=built, fns=fns)
 
 
 def _cached_library(key: str, name: str, build: Callable[[Path, Path], None]):

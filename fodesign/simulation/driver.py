@@ -24,6 +24,7 @@ thread for the run (``threadpoolctl``), and changes nothing at import time.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -31,7 +32,7 @@ from typing import Any
 
 import numpy as np
 import sympy as sp
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from fodesign.errors import ScenarioError
 from fodesign.fde import (
@@ -46,7 +47,7 @@ from fodesign.fde import (
     compiled_loop_requirement,
     solve,
 )
-from fodesign.options import choice, integer, number, positive
+from fodesign.options import choice, integer, positive, soe_tol_value
 from fodesign.scenario.model import Scenario
 from fodesign.simulation.controllers import Callables, build_loop, resolve_controller
 from fodesign.simulation.diagnosis import blowup_record
@@ -60,7 +61,7 @@ from fodesign.simulation.resources import (
 )
 from fodesign.simulation.result import Trajectory
 from fodesign.simulation.switching import observer_error_norm, routed_loop
-from fodesign.solver_names import HISTORY_CHOICES, SOE_TOL_MAX, SOE_TOL_MIN
+from fodesign.solver_names import HISTORY_CHOICES
 from fodesign.symbolic.network import build_network, layout_of
 
 __all__ = ["MAX_CORRECTORS", "simulate"]
@@ -112,9 +113,11 @@ def simulate(
         integration of (1)), ``"naive"``, ``"soe"`` (short memory: sum-of-exponentials
         recurrences with a certified error bound, O(1) memory in the number of steps) -- or
         ``"auto"`` (``"fft"`` when its estimate fits ``memory_limit``, else ``"soe"``).
-    soe_tol : float, optional
+    soe_tol : float or str, optional
         Relative kernel tolerance of ``"soe"`` (default ``scenario.simulation.soe_tol``, else
-        the solver's ``fodesign.fde.solve.SOE_TOL``).
+        the solver's ``fodesign.fde.solve.SOE_TOL``), or ``"auto"``: derived from the step
+        and the orders, 10⁻² h^(1+α_max) for ``pece`` (:data:`fodesign.fde.SOE_TOL_RULES`);
+        ``solver_stats`` records ``soe_tol`` and ``soe_tol_rule``.
     save_every : int
         Keep every ``save_every``-th step (and the last computed one) in the Trajectory; the
         solver still uses every step. For long runs, to keep files small. With ``"soe"`` the
@@ -179,7 +182,7 @@ def simulate(
     loop = routed_loop(build_loop, what, scenario, faults=faults, method=opt["method"],
                        step=opt["step"], t_end=opt["t_end"])  # fmt: skip
     options = {"controller": name, **opt, "blowup_bound": sim.blowup_bound, **loop.options}
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _blas_controller().limit(limits=1, user_api="blas"):
         t0 = time.perf_counter()
         try:
             sol = solve(
@@ -233,6 +236,13 @@ def check_run_size(scenario: Scenario, *, t_end: float | None = None,
     return _check_size(scenario, opt, positive(memory_limit, "memory_limit"), None, False)
 
 
+@functools.lru_cache(maxsize=1)
+def _blas_controller() -> ThreadpoolController:
+    """This process's thread pools, found once (``threadpool_limits`` scans the loaded
+    libraries at every call: ~5-10 ms a run, a campaign case's share of set-up)."""
+    return ThreadpoolController()
+
+
 def _options(sim, *, t_end, step, method, correctors, window_policy, save_every, faults,
              history, soe_tol) -> dict[str, Any]:  # fmt: skip
     """The run's options, each validated (the scenario's ``simulation`` values by default)."""
@@ -268,10 +278,10 @@ def grid_step(t_end: float, step: float) -> float:
     return step if abs(t_end / step - n) <= 1e-9 * max(1.0, n) else t_end / n
 
 
-def _soe_tol(value) -> float | None:
+def _soe_tol(value) -> float | str | None:
     if value is None:
         return None
-    return number(value, "soe_tol", lo=SOE_TOL_MIN, hi=SOE_TOL_MAX)
+    return soe_tol_value(value, "soe_tol")
 
 
 def _compiled_likely(what, scenario: Scenario, opt: dict, engine: str) -> bool:
@@ -322,14 +332,19 @@ def _trajectory(scenario, loop, sol, name, options: TrajectoryOptions, wall) -> 
     keep = np.arange(0, T, every)
     if keep[-1] != T - 1:
         keep = np.append(keep, T - 1)
-    t_s, Y_s = sol.t[keep], sol.y[keep]
-    with np.errstate(all="ignore"):
-        U = loop.controls_fast(t_s, Y_s, compiled=options.solver_stats.engine == "c")
+    # every row kept (the solver thinned, or save_every 1): the solver's arrays, not a copy
+    t_s, Y_s = (sol.t, sol.y) if every == 1 else (sol.t[keep], sol.y[keep])
     lay = layout_of(scenario)
     obs_err = None
+    if sol.emitted is not None and len(keep) == len(sol.emitted):
+        # the compiled loop's last evaluation of each stored step gave u (and ||Ytil||)
+        U, obs_err = loop.emitted_parts(sol.emitted, lay.n_followers, lay.n_state)
+    else:
+        with np.errstate(all="ignore"):
+            U = loop.controls_fast(t_s, Y_s, compiled=options.solver_stats.engine == "c")
     # the Laplacian of the mode active at each saved time; no observer in the loop for a
     # baseline or with ideal leader information (Ytil := 0 there)
-    if options.proposed and scenario.controller.leader_info == "observer":
+    if obs_err is None and options.proposed and scenario.controller.leader_info == "observer":
         obs_err = observer_error_norm(scenario, t_s, Y_s, step=options.step, t_end=options.t_end)
     blow = None
     if sol.blowup is not None:

@@ -21,7 +21,9 @@ class RunOptions:
 
     ``band`` and ``transient`` are the metrics' settling band and transient window
     (:mod:`fodesign.metrics`); ``samples`` bounds the saved samples per case
-    (:func:`~fodesign.sweep.worker.save_every`); ``base_text`` is the base scenario's YAML.
+    (:func:`~fodesign.sweep.worker.save_every`); ``base_text`` is the base scenario's YAML;
+    ``soe_tol`` the soe kernel's tolerance: a number, a rule's name (``auto``: from the step
+    and the orders, ``fodesign.fde.SOE_TOL_RULES``) or None (the base scenario's, else 1e-10).
     """
 
     base_text: str
@@ -33,6 +35,7 @@ class RunOptions:
     seed: int
     samples: int
     history: str
+    soe_tol: float | str | None = None
     band: float = BAND
     transient: float = TRANSIENT
 
@@ -44,4 +47,4 @@ class RunOptions:
 
 #: The campaign fields a :class:`RunOptions` holds (``band``, ``transient``: the metrics').
 RUN_FIELDS = ("base_text", "t_end", "step", "method", "controller", "faults", "seed", "samples",
-              "history")  # fmt: skip
+              "history", "soe_tol")  # fmt: skip

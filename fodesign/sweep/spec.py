@@ -41,7 +41,7 @@ from importlib import resources
 from pathlib import Path
 
 from fodesign.errors import ScenarioError, echo
-from fodesign.options import integer, name, positive
+from fodesign.options import integer, name, positive, soe_tol_value
 from fodesign.scenario.load import parse_yaml, scenario_from_data, scenario_text
 from fodesign.sweep.distributions import DISTRIBUTIONS
 
@@ -55,6 +55,7 @@ BUILTIN_PACKAGE = "fodesign.sweep.builtin"
 TOP_KEYS = {
     "name", "description", "base", "t_end", "step", "method", "controller", "faults", "seed",
     "cases", "vary", "grid", "samples", "summary", "history", "engine", "fingerprint",
+    "soe_tol",
 }  # fmt: skip
 #: Metrics a summary map may show (keys of ``RunMetrics.as_dict()``).
 METRICS = (
@@ -85,11 +86,11 @@ class Campaign:
 
     ``run`` holds the options every case runs with (:class:`~fodesign.sweep.RunOptions`:
     ``base_text``, the base scenario's YAML, ``t_end``, ``step``, ``method``, ``controller``,
-    ``faults``, ``seed``, ``samples``, ``history``), each also read as an attribute of the
-    campaign (``campaign.t_end``); :meth:`with_run` changes them. ``engine`` is where the
-    solver's loop runs (``fodesign simulate --engine``): by default the compiled loop with the
-    soe history, which needs no rebuild or recompile for cases that differ in numbers only
-    (:mod:`fodesign.symbolic.parameters`).
+    ``faults``, ``seed``, ``samples``, ``history``, ``soe_tol``), each also read as an
+    attribute of the campaign (``campaign.t_end``); :meth:`with_run` changes them.
+    ``engine`` is where the solver's loop runs (``fodesign simulate --engine``): by default
+    the compiled loop with the soe history, which needs no rebuild or recompile for cases
+    that differ in numbers only (:mod:`fodesign.symbolic.parameters`).
     """
 
     name: str
@@ -113,6 +114,7 @@ class Campaign:
     seed = property(lambda self: self.run.seed)
     samples = property(lambda self: self.run.samples)
     history = property(lambda self: self.run.history)
+    soe_tol = property(lambda self: self.run.soe_tol)
 
     def with_run(self, **changes: object) -> Campaign:
         """The campaign with some run options changed (``base_text=...``, ``history=...``)."""
@@ -161,7 +163,7 @@ class Campaign:
             "cases": self.cases, "vary": vary, "grid": {p: list(v) for p, v in self.grid},
             "samples": self.samples, "summary": {"metric": self.metric, "worst": self.worst},
             "history": self.history, "engine": self.engine,
-        }  # fmt: skip
+        } | ({} if self.soe_tol is None else {"soe_tol": self.soe_tol})  # fmt: skip
 
     @property
     def fingerprint(self) -> str:
@@ -414,6 +416,7 @@ def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
         base_text=text, t_end=t_end, step=step, method=method, controller=controller,
         faults=faults, seed=integer(d.get("seed", 0), "seed", lo=0),
         samples=integer(d.get("samples", 10_000), "samples", lo=2), history=history,
+        soe_tol=None if d.get("soe_tol") is None else soe_tol_value(d["soe_tol"], "soe_tol"),
     )  # fmt: skip
     camp = Campaign(
         name=_campaign_name(d["name"]), description=str(d.get("description", "")), base=base,

@@ -124,7 +124,7 @@ class Formulation:
     @cached_property
     def jac_y(self) -> ca.Function:
         """``(t, y, y_delayed, z, p) -> d rhs / d y`` (sparse ``N x N``), built on first use."""
-        tt, y, yd, z, p, dy = self._symbols
+        tt, y, yd, z, p, dy = self._symbols[:6]
         f = ca.Function("network_jac_y", [tt, y, yd, z, p], [ca.jacobian(dy, y)],
                         ["t", "y", "y_delayed", "z", "p"], ["jac_y"])  # fmt: skip
         return f.expand() if self.rhs.is_a("SXFunction") else f
@@ -403,5 +403,5 @@ def build_formulation(
     return Formulation(
         key=key, layout=lay, parameters=par, rhs=rhs, rhs_plant=rhs_plant, controls=controls,
         g=g_fun, delay=delay, window=window, has_delay=has_delay, has_window=has_window,
-        neighbors=neighbors, faults=faults, _symbols=(tt, y, yd, z, pv, dy),
+        neighbors=neighbors, faults=faults, _symbols=(tt, y, yd, z, pv, dy, ca.vec(U), ytil),
     )  # fmt: skip

@@ -56,9 +56,10 @@ typedef struct fde_ws {
     double *yd, *z, *gy;
 } fde_ws;
 
-/* f(t_m, y) with y(t - d) and z of step m (row r of the block), y the current estimate */
+/* f(t_m, y) with y(t - d) and z of step m (row r of the block), y the current estimate; emit
+ * (NULL: not wanted) receives f's second output */
 static int evaluate(fde_data *d, fde_ws *k, fde_int m, fde_int r, double t, const double *y,
-                    double *out) {
+                    double *out, double *emit) {
     const fde_int dim = d->dim;
     const double *yd = y, *z = k->z;
     fde_int c;
@@ -123,6 +124,7 @@ static int evaluate(fde_data *d, fde_ws *k, fde_int m, fde_int r, double t, cons
     k->f.arg[3] = z;
     k->f.arg[4] = d->params;
     k->f.res[0] = out;
+    if (d->n_emit) k->f.res[1] = emit; /* CasADi skips an output whose pointer is NULL */
     d->f_evals++;
     return FDE_F(k->f.arg, k->f.res, k->f.iw, k->f.w, 0) ? FDE_STATUS_F_FAILED : FDE_STATUS_OK;
 }
@@ -170,12 +172,25 @@ static void lags(const fde_data *d, fde_int m, fde_int r, double *restrict yp,
     }
 }
 
+/* H_l[j] <- q_l^B H_l[j] + sum_i q_l^(B-1-i) old_i[j] for j in [j0, j1): the sum in a register,
+ * i = 0, 1, .. in order (the operations of a row accumulator, without its loads and stores);
+ * inlined with the constant B = 8 (LOCAL) the i loop unrolls and the j loop vectorises */
+static inline void fold(double *restrict H, const double *restrict old, const double *El,
+                        double qB, fde_int dim, fde_int j0, fde_int j1, fde_int B) {
+    fde_int i, j;
+    for (j = j0; j < j1; ++j) {
+        double a = El[0] * old[j];
+        for (i = 1; i < B; ++i) a += El[i] * old[i * dim + j];
+        H[j] = H[j] * qB + a;
+    }
+}
+
 /* R[m mod 2B] = f_m; at the end of a block the block before leaves the ring for the modes:
- * H_l <- q_l^B H_l + sum_i q_l^(B-1-i) f_i (acc: one row, contiguous in j) */
-static void push(fde_data *d, fde_int m, const double *fy, double *acc) {
+ * H_l <- q_l^B H_l + sum_i q_l^(B-1-i) f_i */
+static void push(fde_data *d, fde_int m, const double *fy) {
     const fde_int dim = d->dim, B = d->B, K = d->K, s = m % (2 * B);
     double *R = d->Z + K * dim;
-    fde_int l, i, j;
+    fde_int l, j;
     memcpy(R + s * dim, fy, (size_t)dim * sizeof(double));
     for (j = 0; j < dim; ++j) {
         const double a = fabs(fy[j]);
@@ -189,17 +204,28 @@ static void push(fde_data *d, fde_int m, const double *fy, double *acc) {
         for (j0 = 0; j0 < dim; j0 += FDE_JB) {
             const fde_int j1 = j0 + FDE_JB < dim ? j0 + FDE_JB : dim;
             for (l = 0; l < K; ++l) {
-                double *restrict H = d->Z + l * dim;
+                double *H = d->Z + l * dim;
                 const double *El = d->E + l * B, qB = d->qB[l];
-                for (j = j0; j < j1; ++j) acc[j] = El[0] * old[j];
-                for (i = 1; i < B; ++i) {
-                    const double e = El[i], *restrict oi = old + i * dim;
-                    for (j = j0; j < j1; ++j) acc[j] += e * oi[j];
-                }
-                for (j = j0; j < j1; ++j) H[j] = H[j] * qB + acc[j];
+                if (B == 8)
+                    fold(H, old, El, qB, dim, j0, j1, 8);
+                else
+                    fold(H, old, El, qB, dim, j0, j1, B);
             }
         }
     }
+}
+
+/* The row of Yout that step m is stored in, or -1 (store's rule) */
+static fde_int out_row(const fde_data *d, fde_int m) {
+    if (d->every == 1) return m;
+    if (m % d->every == 0) return m / d->every;
+    return m == d->n_steps ? d->out_rows - 1 : -1;
+}
+
+/* Where the final evaluation of step m writes f's second output: its stored row, else NULL */
+static double *emit_row(const fde_data *d, fde_int m) {
+    const fde_int row = d->n_emit ? out_row(d, m) : -1;
+    return row < 0 ? NULL : d->Eout + row * d->n_emit;
 }
 
 static void store(fde_data *d, fde_int m, fde_int r, const double *y) {
@@ -241,9 +267,9 @@ int fde_run(fde_data *d, fde_int m0, fde_int m1) {
         const fde_int r = m - m0;
         const double t = (double)m * d->h;
         lags(d, m, r, yp, base);
-        status = evaluate(d, &k, m, r, t, yp, fy);
+        status = evaluate(d, &k, m, r, t, yp, fy, NULL);
         for (c = 0; c < d->correctors && !status; ++c) {
-            if (c) status = evaluate(d, &k, m, r, t, y, fy);
+            if (c) status = evaluate(d, &k, m, r, t, y, fy, NULL);
             for (j = 0; j < dim && !status; ++j) y[j] = base[j] + d->a0[j] * fy[j];
         }
         if (status) {
@@ -269,7 +295,7 @@ int fde_run(fde_data *d, fde_int m0, fde_int m1) {
             d->fail_v = y[j];
             break;
         }
-        status = evaluate(d, &k, m, r, t, y, fy);
+        status = evaluate(d, &k, m, r, t, y, fy, emit_row(d, m));
         if (status) {
             d->fail_m = m;
             d->fail_j = 0;
@@ -277,7 +303,7 @@ int fde_run(fde_data *d, fde_int m0, fde_int m1) {
             break;
         }
         store(d, m, r, y);
-        push(d, m, fy, k.gy + dim);
+        push(d, m, fy);
     }
     fun_free(&k.f);
 #ifdef FDE_G
