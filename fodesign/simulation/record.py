@@ -43,9 +43,10 @@ class SolverStats:
     delay_buffer_rows, observe_seconds, squares
         Rows of the delay buffer, seconds in ``observe`` (not part of ``wall_time``) and the
         ``fft`` history's squares.
-    soe_modes, soe_local_steps, soe_tol, soe_kernel_bound, history_error_bound
-        The ``soe`` history: modes K, local steps B, tolerance, kernel bound and the certified
-        bound on the history's error.
+    soe_modes, soe_local_steps, soe_tol, soe_tol_rule, soe_kernel_bound, history_error_bound
+        The ``soe`` history: modes K, local steps B, tolerance (and the rule that chose it,
+        ``"fixed"`` for a number, ``"auto"``), kernel bound and the certified bound on the
+        history's error.
     newton_iterations, jacobian_evals, lu_factorizations, newton_failures, delay_resolves
         The implicit ``trapezoid`` method's Newton counters.
     """
@@ -73,6 +74,7 @@ class SolverStats:
     soe_modes: int = 0
     soe_local_steps: int = 0
     soe_tol: float = 0.0
+    soe_tol_rule: str = ""
     soe_kernel_bound: float = 0.0
     history_error_bound: float = 0.0
     reported: tuple[str, ...] = field(default=(), repr=False)

@@ -63,5 +63,5 @@ def test_scenario_and_simulate_accept_the_rule(tmp_path):
     assert err.value.field == "simulation.soe_tol"
     sc = fodesign.load_scenario("repaired")
     sc = dataclasses.replace(sc, simulation=sim)
-    st = fodesign.simulate(sc, t_end=0.02, engine="python").options["solver_stats"]
-    assert st["soe_tol_rule"] == "auto" and st["soe_tol"] == pytest.approx(1e-2 * 1e-3**1.85)
+    st = fodesign.simulate(sc, t_end=0.02, engine="python").options.solver_stats
+    assert st.soe_tol_rule == "auto" and st.soe_tol == pytest.approx(1e-2 * 1e-3**1.85)

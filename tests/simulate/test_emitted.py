@@ -39,7 +39,7 @@ def test_emitted_controls_equal_the_post_hoc_ones(monkeypatch, controller, every
     with monkeypatch.context() as mp:
         mp.setattr(Loop, "controls_fast", no_post_hoc)
         emitted = run()
-    assert emitted.options["solver_stats"]["engine"] == "c"
+    assert emitted.options.solver_stats.engine == "c"
     with monkeypatch.context() as mp:
         mp.setattr(Output, "emitting", lambda self, e0: None)  # the loop emits nothing
         post = run()
@@ -63,7 +63,7 @@ def test_a_blowup_in_a_thinned_run_recomputes_the_controls():
     sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, blowup_bound=BOUND))
     tr = fodesign.simulate(sc, t_end=T_END, history="soe", engine="c", save_every=7)
     ref = fodesign.simulate(sc, t_end=T_END, history="soe", engine="python", save_every=7)
-    assert tr.blowup is not None and tr.options["solver_stats"]["engine"] == "c"
-    assert round(tr.t[-1] / tr.options["step"]) % 7  # the last row is not a stored step
+    assert tr.blowup is not None and tr.options.solver_stats.engine == "c"
+    assert round(tr.t[-1] / tr.options.step) % 7  # the last row is not a stored step
     assert tr.controls.shape[0] == len(tr.t)
     assert _rel(tr.controls, ref.controls) <= 1e-12

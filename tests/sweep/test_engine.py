@@ -102,13 +102,13 @@ def test_campaign_soe_tol_auto_reaches_the_solver(tmp_path, monkeypatch):
 
     def spy(*args, **kwargs):
         traj = simulate(*args, **kwargs)
-        seen.append(traj.options["solver_stats"])
+        seen.append(traj.options.solver_stats)
         return traj
 
     monkeypatch.setattr(fodesign, "simulate", spy)
     row = run_case(jobs(camp, [0])[0])
     assert row["status"] == "ok", row["message"]
-    assert seen[0]["soe_tol_rule"] == "auto" and 1e-10 < seen[0]["soe_tol"] < 1e-6
+    assert seen[0].soe_tol_rule == "auto" and 1e-10 < seen[0].soe_tol < 1e-6
 
 
 def test_bad_soe_tol_exits_2(tmp_path):
