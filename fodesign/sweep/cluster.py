@@ -154,7 +154,15 @@ def dask_client(scheduler: str | None, workers: int | None, *,
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=":0",
                                silence_logs=logging.CRITICAL)  # fmt: skip
-    return Client(cluster), True
+    client = Client(cluster)
+    from distributed import fire_and_forget
+
+    from fodesign.sweep.worker import warm_up
+
+    for k, addr in enumerate(client.scheduler_info()["workers"]):  # each imports the solver
+        fire_and_forget(client.submit(warm_up, workers=[addr], allow_other_workers=False,
+                                      pure=False, key=f"fodesign-warm-up-{k}"))  # fmt: skip
+    return client, True
 
 
 @contextlib.contextmanager

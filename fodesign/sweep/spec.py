@@ -31,7 +31,9 @@ listed value.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -359,6 +361,13 @@ def _campaign_name(value: object) -> str:
     return value
 
 
+@functools.lru_cache(maxsize=8)
+def _parsed(text: str, origin: str) -> object:
+    """The base scenario's YAML parsed once per process (never modify it: copy): the fair
+    comparison builds 18 campaigns on two bases, and parsing was most of each (~0.08 s)."""
+    return parse_yaml(text, origin)
+
+
 def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
     """Validate parsed campaign data (``where``: the folder relative file paths start from)."""
     d = _keys(data, "", TOP_KEYS)
@@ -366,7 +375,7 @@ def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
         if key not in d:
             raise ScenarioError(key, "required key is missing")
     base, text = _base(d["base"], where)
-    base_data = parse_yaml(text, base)
+    base_data = copy.deepcopy(_parsed(text, base))
     sc = scenario_from_data(base_data)
     t_end = positive(d.get("t_end", sc.simulation.t_end), "t_end")
     step = positive(d.get("step", sc.simulation.step), "step")

@@ -52,6 +52,13 @@ def failed_row(job: CaseJob, exc: BaseException) -> dict:
     return case_row(job, message=message)
 
 
+def warm_up() -> None:
+    """Import the simulator (casadi, the solver, the metrics): what a worker's first case would
+    pay, run by :func:`fodesign.sweep.cluster.dask_client` as its workers start, so it overlaps
+    the caller's preparation of the cases instead of delaying the first of them."""
+    import fodesign.simulation  # noqa: F401
+
+
 def run_case(job: CaseJob) -> dict:
     """Run one case and return its row (never raises for a bad case: ``status`` says).
 

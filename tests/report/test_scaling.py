@@ -150,12 +150,12 @@ def test_a_prepared_size_is_compiled_once_and_the_sweep_compiles_nothing(tmp_pat
     monkeypatch.setenv("FODESIGN_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(cb, "_LOADED", {})
     before = dict(cb.LOAD_STATS)
-    assert prepare_size(BASE, 3) == "Q = 3"
+    assert [prepare_size(BASE, q) for q in (2, 3)] == ["Q = 2", "Q = 3"]
     compiled = cb.LOAD_STATS["compiled"] - before["compiled"]
-    assert compiled >= 1  # the loop (and the saved rows' function) were built here
+    assert compiled >= 2  # each size's loop was built here
     monkeypatch.setattr(cb, "_LOADED", {})  # as a fresh process would start
     hits = cb.LOAD_STATS["cache_hits"]
-    res = runtime_scaling(BASE, (3,), t_end=0.06, engine="c", horizon_rule="test")
-    assert res.completed == (True,)
+    res = runtime_scaling(BASE, (2, 3), t_end=0.06, engine="c", horizon_rule="test")
+    assert res.completed == (True, True)
     assert cb.LOAD_STATS["compiled"] - before["compiled"] == compiled  # nothing new
     assert cb.LOAD_STATS["cache_hits"] - hits == compiled  # every library found in the cache
