@@ -135,12 +135,39 @@ def plan_engines(camp: Campaign, payloads: list[CaseJob],
     ``others`` (the request's cases already computed, on a resume) count too."""
     if camp.engine != "auto":
         return list(payloads)
-    sigs = [scenario_sha256(_blank(variant_data(j))) for j in payloads]
+    sigs = structures(payloads)
     count: dict[str, int] = {}
     for sg in [*sigs, *(scenario_sha256(_blank(variant_data(j))) for j in others)]:
         count[sg] = count.get(sg, 0) + 1
     return [dataclasses.replace(job, engine="auto" if count[sg] > 1 else "python")
             for job, sg in zip(payloads, sigs, strict=True)]  # fmt: skip
+
+
+def structures(payloads: Sequence[CaseJob]) -> list[str]:
+    """Each case's structure: the SHA-256 of its scenario with the numbers blanked (cases of
+    one structure share one formulation and one compiled loop)."""
+    return [scenario_sha256(_blank(variant_data(j))) for j in payloads]
+
+
+def _prepare(client, payloads: list[CaseJob]) -> None:
+    """Compile ahead: for each structure of ``payloads`` that runs compiled, a two-step run of
+    its first case, at a higher priority than any case (result discarded). A request submitted
+    while earlier ones run thus has its loop compiled by the next free worker while the other
+    runs cases, instead of both workers meeting at its first cases (one compiling, one waiting
+    for the build lock)."""
+    from distributed import fire_and_forget
+
+    first: dict[str, CaseJob] = {}
+    compiled = [j for j in payloads if j.engine != "python"]
+    for job, sg in zip(compiled, structures(compiled), strict=True):
+        first.setdefault(sg, job)
+    jobs_ = [dataclasses.replace(j, options=dataclasses.replace(
+        j.options, t_end=2 * j.options.step)) for j in first.values()]  # fmt: skip
+    if jobs_:
+        token = uuid.uuid4().hex[:12]
+        fire_and_forget(client.map(run_case, jobs_, pure=False, priority=1,
+                                   key=[f"fodesign-prepare-{token}-{n}"
+                                        for n in range(len(jobs_))]))  # fmt: skip
 
 
 def _write_meta(out: Path, campaign: Campaign, info: dict) -> None:
@@ -314,6 +341,7 @@ def submit_variants(
     and a :class:`PendingVariants` returned. The fair comparison submits every arm this way
     before it waits for the first, so the workers never idle while it prepares the next."""
     camp, payloads = _variant_payloads(campaign, variants, cases, None, None)
+    _prepare(client, payloads)
     token = uuid.uuid4().hex[:12]
     keys = [f"fodesign-variant-{token}-{n}" for n in range(len(payloads))]
     return PendingVariants(client=client, futures=_submit(client, payloads, keys),

@@ -3,6 +3,7 @@ numbers, the same metrics as the Python loop with the full history, and bad engi
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -117,3 +118,49 @@ def test_bad_soe_tol_exits_2(tmp_path):
     res = _sweep([str(camp), "--out", str(out)])
     assert res.returncode == 2, res.stderr
     assert "error: soe_tol:" in res.stderr and "auto" in res.stderr and not out.exists()
+
+
+def test_submitted_variants_compile_ahead_once_per_structure(tmp_path):
+    """submit_variants first sends, at a higher priority, a two-step run of the first case of
+    each structure that runs compiled (the loop built by the next free worker), never of a
+    case on the Python loop; the table is the same as run_variants'."""
+    from fodesign.sweep.runner import _prepare, run_variants, structures
+    from fodesign.sweep.spec import load_campaign
+
+    camp = load_campaign(write_campaign(tmp_path, NUMBERS))
+    variants = [
+        {"controller.sign_k": 12.0},
+        {"followers.0.delay": "0.3*sin(t)**2"},
+        {"controller.sign_k": 14.0},
+    ]
+    calls = []
+
+    class Client:
+        def map(self, fn, jobs, **kw):
+            calls.append((jobs, kw))
+            return []
+
+    import fodesign.sweep.runner as runner
+
+    payloads = runner._variant_payloads(camp, variants, [0, 1], None, None)[1]
+    assert len(set(structures(payloads))) == 2  # sign_k is a number, an expression of t structure
+    _prepare(Client(), payloads)
+    ((jobs, kw),) = calls
+    assert kw["priority"] == 1 and len(jobs) == 2
+    assert all(j.options.t_end == 2 * j.options.step for j in jobs)
+    assert set(structures(jobs)) == set(structures(payloads))
+    calls.clear()
+    _prepare(Client(), [dataclasses.replace(j, engine="python") for j in payloads])
+    assert calls == []  # nothing to compile
+    # on a real (one-worker) cluster the pending result is run_variants' table
+    from fodesign.sweep import close_client, dask_client
+    from fodesign.sweep.runner import submit_variants
+
+    client, _ = dask_client(None, 1)
+    try:
+        got = submit_variants(camp, variants[:1], cases=[0, 1], client=client).result()
+        want = run_variants(camp, variants[:1], cases=[0, 1], client=client)
+    finally:
+        close_client(client)
+    assert list(got["case"]) == list(want["case"]) == [0, 1]
+    np.testing.assert_array_equal(got["rmse"].to_numpy(float), want["rmse"].to_numpy(float))
