@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+import copy
+import functools
 import re
 
 import yaml
@@ -110,3 +112,15 @@ def parse_yaml(text: str, origin: str = "<scenario>") -> object:
         raise ScenarioError(origin, f"malformed YAML: {echo(str(exc))}") from None
     except RecursionError:
         raise ScenarioError("scenario", "expected YAML nested less deeply, got too deep") from None
+
+
+@functools.lru_cache(maxsize=8)
+def _parsed_once(text: str, origin: str) -> object:
+    return parse_yaml(text, origin)
+
+
+def parse_yaml_once(text: str, origin: str = "<scenario>") -> object:
+    """:func:`parse_yaml` of a text, parsed once per process: a fresh copy of the cached
+    result each call (a text parsed again and again, e.g. a campaign's base, costs ~0.05 s a
+    parse in pure-Python YAML). Errors as :func:`parse_yaml` (never cached)."""
+    return copy.deepcopy(_parsed_once(text, origin))

@@ -31,9 +31,7 @@ listed value.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
-import functools
 import hashlib
 import json
 import math
@@ -45,6 +43,7 @@ from pathlib import Path
 from fodesign.errors import ScenarioError, echo
 from fodesign.options import integer, name, positive, soe_tol_value
 from fodesign.scenario.load import parse_yaml, scenario_from_data, scenario_text
+from fodesign.scenario.safe_yaml import parse_yaml_once
 from fodesign.sweep.distributions import DISTRIBUTIONS
 
 # the path functions are also importable from here (as before the split)
@@ -361,13 +360,6 @@ def _campaign_name(value: object) -> str:
     return value
 
 
-@functools.lru_cache(maxsize=8)
-def _parsed(text: str, origin: str) -> object:
-    """The base scenario's YAML parsed once per process (never modify it: copy): the fair
-    comparison builds 18 campaigns on two bases, and parsing was most of each (~0.08 s)."""
-    return parse_yaml(text, origin)
-
-
 def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
     """Validate parsed campaign data (``where``: the folder relative file paths start from)."""
     d = _keys(data, "", TOP_KEYS)
@@ -375,7 +367,7 @@ def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
         if key not in d:
             raise ScenarioError(key, "required key is missing")
     base, text = _base(d["base"], where)
-    base_data = copy.deepcopy(_parsed(text, base))
+    base_data = parse_yaml_once(text, base)  # the fair comparison: 18 campaigns, two bases
     sc = scenario_from_data(base_data)
     t_end = positive(d.get("t_end", sc.simulation.t_end), "t_end")
     step = positive(d.get("step", sc.simulation.step), "step")
