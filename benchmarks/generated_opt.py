@@ -1,13 +1,16 @@
 """The optimisation level of CasADi's generated C in the compiled loop: compile cost and run time.
 
-    python benchmarks/generated_opt.py [--scenario repaired] [--t-end 10] [--level=-O1]
+    python benchmarks/generated_opt.py [--scenario repaired] [--controller symbolic]
+                                       [--level=-O1]
 
-Builds the loop (and the saved rows' function) twice in one process, with the generated code
-at -O3 and at :data:`fodesign.fde.compiled_build.GENERATED_OPT` (the drivers at -O3 both
-times), each into a fresh cache, and prints the compiler's CPU seconds of each build, then the
-run's wall time, alternating the two libraries ``--repeats`` times (minimum kept), their ratio,
-and the largest difference of the two trajectories (equal bits expected: no FMA contraction,
-no reassociation at either level). What justifies ``GENERATED_OPT``.
+Builds the loop twice in one process, with the generated code at -O3 and at ``--level``
+(default -O2; the drivers at -O3 both times), each into a fresh cache, and prints the
+compiler's CPU seconds of each build, then the run's wall time, alternating the two libraries
+``--repeats`` times (minimum kept), their ratio, and the largest difference of the two
+trajectories (equal bits expected: no FMA contraction, no reassociation at either level). The
+type-1 baseline blows up on the built-in ``repaired`` (its gains are the fair comparison's
+tuned ones), so its ratio was measured on the fair comparison's cases. What decides
+:data:`fodesign.fde.compiled_build.GENERATED_OPT`.
 """
 
 from __future__ import annotations
@@ -31,7 +34,8 @@ def main() -> None:
     ap.add_argument("--scenario", default="repaired")
     ap.add_argument("--t-end", type=float, default=10.0)
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--level", default=None, help="against -O3 (default: GENERATED_OPT)")
+    ap.add_argument("--level", default=None, help="against -O3 (default: -O2)")
+    ap.add_argument("--controller", default="symbolic", help="symbolic, pid or type1")
     args = ap.parse_args()
     os.environ["FODESIGN_CACHE_DIR"] = tempfile.mkdtemp(prefix="fodesign-opt-")
 
@@ -40,19 +44,25 @@ def main() -> None:
     from fodesign.simulation import simulate
 
     sc = load_scenario(args.scenario)
-    levels = ("-O3", args.level or cb.GENERATED_OPT)
+    levels = ("-O3", args.level or "-O2")
     runs: dict[str, list[float]] = {lv: [] for lv in levels}
     last = {}
     for lv in levels:  # each level has its own cache key (the flags are hashed)
         cb.GENERATED_OPT = lv
+        cb._KEYS.clear()  # the process keeps each Function's key: recompute it with these flags
         c0 = _children_cpu()
-        simulate(sc, t_end=2 * sc.simulation.step, history="soe", engine="c")
+        simulate(
+            sc, t_end=2 * sc.simulation.step, history="soe", engine="c", controller=args.controller
+        )
         print(f"generated {lv}: compiler CPU {_children_cpu() - c0:.2f} s (loop and rows)")
     for _ in range(args.repeats):
         for lv in levels:
             cb.GENERATED_OPT = lv
+            cb._KEYS.clear()
             t0 = time.perf_counter()
-            tr = simulate(sc, t_end=args.t_end, history="soe", engine="c")
+            tr = simulate(
+                sc, t_end=args.t_end, history="soe", engine="c", controller=args.controller
+            )
             runs[lv].append(time.perf_counter() - t0)
             last[lv] = tr.y
     best = {lv: min(v) for lv, v in runs.items()}

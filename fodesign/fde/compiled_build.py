@@ -48,7 +48,7 @@ DRIVER = Path(__file__).with_name("c") / "loop.c"
 HEADER = DRIVER.with_name("loop.h")
 #: Bump when the emitted text changes for the same Functions.
 #: 2: f takes the parameter vector p; 3: loop.h, strict flags, native code; 4: f's second
-#: output emitted at the stored steps; 5: CasADi's C at GENERATED_OPT
+#: output emitted at the stored steps; 5: CasADi's C compiled as its own object
 LOOP_VERSION = 5
 #: The foundation's strict flags at -O3, and no FMA contraction, so the element-wise
 #: operations round as numpy's do (vectorising across entries reorders no sum).
@@ -58,11 +58,12 @@ CFLAGS = (*(f for f in STRICT_CFLAGS if f != "-O2"), "-O3", "-ffp-contract=off")
 #: cache shared by other machines never loads code they cannot run. Dropped when the compiler
 #: does not know the flag.
 NATIVE_FLAGS = ("-march=native",)
-#: The optimisation level of CasADi's generated code (straight-line, no loops to vectorise):
-#: -O3 took 1.7x the compiler's CPU time of -O2 on `repaired` (2.2 s against 1.3 s with the
-#: driver) for no measurable change in a 10 s run, and a first report compiles ~30 of them.
-#: The drivers keep -O3: their history passes are what vectorisation speeds up.
-GENERATED_OPT = "-O2"
+#: The optimisation level of CasADi's generated C (its own object, beside the drivers'):
+#: -O3. At -O2 the compiler's CPU time per loop was 0.6 s less (2.55 -> 1.97 s), but the
+#: type-1 Mamdani baseline's cases ran 1.48x longer (0.578 against 0.391 s per 10 s case;
+#: the proposed law and PID within noise): a report compiles ~30 loops once and runs
+#: hundreds of cases (`benchmarks/generated_opt.py --level=-O2`).
+GENERATED_OPT = "-O3"
 
 _LOCK = threading.Lock()
 _LOADED: dict[str, ctypes.CDLL] = {}
