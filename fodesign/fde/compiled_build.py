@@ -59,10 +59,9 @@ CFLAGS = (*(f for f in STRICT_CFLAGS if f != "-O2"), "-O3", "-ffp-contract=off")
 #: does not know the flag.
 NATIVE_FLAGS = ("-march=native",)
 #: The optimisation level of CasADi's generated C (its own object, beside the drivers'):
-#: -O3. At -O2 the compiler's CPU time per loop was 0.6 s less (2.55 -> 1.97 s), but the
-#: type-1 Mamdani baseline's cases ran 1.48x longer (0.578 against 0.391 s per 10 s case;
-#: the proposed law and PID within noise): a report compiles ~30 loops once and runs
-#: hundreds of cases (`benchmarks/generated_opt.py --level=-O2`).
+#: -O3. -O2 saves 0.6 s of compiler time per loop (2.55 -> 1.97 s), but its effect on the
+#: run time was inside the machine's noise (type-1 held-out cases 1.48x slower in one run,
+#: 0.81x and 0.90x in two others: `benchmarks/generated_opt.py --fair --controller type1`).
 GENERATED_OPT = "-O3"
 
 _LOCK = threading.Lock()
