@@ -239,7 +239,10 @@ def _flags_key(cmd: list[str]) -> str:
 
 
 def _generated_object(src: Path, cmd: list[str], cc: str | None) -> Path:
-    """CasADi's C ``src`` compiled at :data:`GENERATED_OPT` (the driver's other flags)."""
+    """CasADi's C ``src`` as its own object at :data:`GENERATED_OPT` (the driver's other
+    flags), or ``src`` itself when that is the driver's level (one compiler run, not two)."""
+    if GENERATED_OPT == "-O3":
+        return src
     flags = tuple(GENERATED_OPT if f == "-O3" else f for f in loop_cflags(tuple(cmd)))
     return compile_object(src, src.with_suffix(".o"), cc=cc, cflags=flags)
 
