@@ -26,7 +26,8 @@ large
     wall time, peak RSS, time per step, and the memory-bandwidth bound of the SOE history --
     the bytes a step must touch (the lag sums read the K + 2B + 2 rows of the history once;
     every B steps the fold reads the B ring rows and reads and writes the K modes) over this
-    machine's copy bandwidth (numpy, 256 MiB, measured in the same run). The history alone
+    machine's copy bandwidth (numpy, 256 MiB, measured in the same run), and the same bytes at
+    the rate of one read-only stream (numpy's sum, 256 MiB). The history alone
     (``D^a y = -y`` of the same size) is timed too, to separate it from the network's f.
 compile
     First run in a fresh cache (build the formulation, generate, compile, load) at Q = 5 and
@@ -167,6 +168,18 @@ def _copy_bandwidth() -> float:
     return 2 * a.nbytes / best  # read + write
 
 
+def _read_bandwidth() -> float:
+    """Bytes per second numpy's sum reads from a 256 MiB array (one stream, no writes): what a
+    read-only pass like the lag sums can reach on this core."""
+    a = np.ones(32 * 2**20)
+    best = np.inf
+    for _ in range(5):
+        t0 = time.perf_counter()
+        a.sum()
+        best = min(best, time.perf_counter() - t0)
+    return a.nbytes / best
+
+
 def _scaled(q: int, folder: Path) -> Path:
     import subprocess
     import sys
@@ -192,10 +205,7 @@ def _scaled(q: int, folder: Path) -> Path:
 
 
 def section_large(q: int, t_end: float) -> None:
-    import casadi as ca
-
     import fodesign
-    from fodesign.fde import solve
     from fodesign.scenario.load import load_scenario
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -207,30 +217,60 @@ def section_large(q: int, t_end: float) -> None:
     st = tr.options.solver_stats.as_dict()
     steps, dim = int(st["steps"]), tr.y.shape[1]
     K = int(st.get("soe_modes", 0))
-    B = 8  # soe_history.LOCAL: steps of exact weights, the ring's half
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB -> GiB
     per_step = tr.wall_time / max(steps, 1)
-    # rows of dim doubles: the lag sums read K + 2B + 2; the fold, every B steps, reads the B
-    # ring rows and reads and writes the K modes; f_m goes into the ring
-    touched = 8 * dim * ((K + 2 * B + 2) + (B + 2 * K) / B + 1)
-    bw = _copy_bandwidth()
-    bound = touched / bw
-    y = ca.MX.sym("y", dim)
-    f = ca.Function("f", [ca.MX.sym("t"), y], [-y])
+    bw, rbw = _copy_bandwidth(), _read_bandwidth()
     n_h = min(steps, 2000)
-    solve(f, np.ones(dim), np.full(dim, 0.85), 0.002, 1e-3, history="soe", engine="c")
-    t1 = time.perf_counter()
-    solve(f, np.ones(dim), np.full(dim, 0.85), n_h * 1e-3, 1e-3, history="soe", engine="c")
-    hist = (time.perf_counter() - t1) / n_h
+    hist, kh = _history_alone(dim, n_h)
+    touched = _touched(dim, kh)
+    bound = touched / bw
+    small = 2000  # 2000 x (K + 2B + 2) rows of 8 bytes: 1.6 MB, in this core's caches
+    per_entry = _history_alone(small, n_h)[0] / small
     print(f"large (Q = {q}, {dim} states, T = {t_end:g} s, {steps} steps, K = {K} modes): wall "
           f"{wall:.1f} s (solver {tr.wall_time:.1f} s), peak RSS {rss:.2f} GiB; "
-          f"{per_step * 1e3:.2f} ms per step")  # fmt: skip
+          f"{per_step * 1e3:.2f} ms per step, {per_step / _touched(dim, K) * bw:.2f}x the "
+          "bandwidth bound of its history (the rest is the network's f, 2 evaluations per "
+          "step)")  # fmt: skip
     print(
-        f"  history alone {hist * 1e3:.2f} ms per step; its bandwidth bound "
-        f"{touched / 2**20:.1f} MiB per step / {bw / 2**30:.1f} GiB/s copy bandwidth = "
-        f"{bound * 1e3:.2f} ms: history {hist / bound:.2f}x the bound, the whole step "
-        f"{per_step / bound:.2f}x (the rest is the network's f, 2 evaluations per step)"
+        f"  history alone (D^0.85 y = -y, {dim} states, {n_h} steps, K = {kh}): "
+        f"{hist * 1e3:.2f} ms per step; its bandwidth bound {touched / 2**20:.1f} MiB per step / "
+        f"{bw / 2**30:.1f} GiB/s copy bandwidth = {bound * 1e3:.2f} ms: {hist / bound:.2f}x"
     )
+    print(
+        f"  the same bytes at one read-only stream's rate ({rbw / 2**30:.1f} GiB/s): "
+        f"{touched / rbw * 1e3:.2f} ms ({hist / (touched / rbw):.2f}x); the same history at "
+        f"{small} states, in cache: {per_entry * 1e9:.1f} ns per entry, i.e. "
+        f"{per_entry * dim * 1e3:.2f} ms of arithmetic at {dim} states = "
+        f"{per_entry * dim / bound:.2f}x the bound (memory adds {hist / (per_entry * dim):.2f}x)"
+    )
+
+
+def _touched(dim: int, K: int) -> float:
+    """Bytes a step of the SOE history touches: the lag sums read its K + 2B + 2 rows of dim
+    doubles; every B steps the fold reads the B ring rows and reads and writes the K modes;
+    f_m goes into the ring."""
+    B = 8  # soe_history.LOCAL: steps of exact weights, the ring's half
+    return 8 * dim * ((K + 2 * B + 2) + (B + 2 * K) / B + 1)
+
+
+def _history_alone(dim: int, n: int) -> tuple[float, int]:
+    """Seconds per step of ``D^0.85 y = -y`` with ``dim`` states on the compiled loop (its f
+    is negligible), best of three, and the SOE's mode count."""
+    import casadi as ca
+
+    from fodesign.fde import solve
+
+    y = ca.MX.sym("y", dim)
+    f = ca.Function("f", [ca.MX.sym("t"), y], [-y])
+    solve(f, np.ones(dim), np.full(dim, 0.85), 0.002, 1e-3, history="soe", engine="c")
+    best, modes = np.inf, 0
+    for _ in range(3):
+        t0 = time.perf_counter()
+        sol = solve(f, np.ones(dim), np.full(dim, 0.85), n * 1e-3, 1e-3, history="soe",
+                    engine="c")  # fmt: skip
+        best = min(best, (time.perf_counter() - t0) / n)
+        modes = int(sol.stats["soe_modes"])
+    return best, modes
 
 
 def section_compile() -> None:

@@ -262,3 +262,31 @@ def test_observe_stops_at_the_last_good_step_of_a_blow_up(engine):
     seen = np.concatenate(rows)
     assert s.blowup is not None and len(seen) == round(s.blowup.t / 1e-3)
     assert seen[-1] == s.y[-1, 0]  # the last kept row is the last good step
+
+
+def test_an_entry_gives_the_same_bits_wherever_it_sits():
+    """The driver's row passes are vectorised over a block of entries, with scalar edges, and
+    run per order's run of components (c/loop.c); each entry's operations are the same, so
+    rotating the components of a decoupled system (every entry moves to another lane, edge or
+    run) permutes the trajectories bit for bit."""
+    n, shift = 13, 3
+    lam, y0 = np.linspace(0.5, 2.0, n), np.linspace(1.0, 2.0, n)
+    alphas = np.array([0.6] * 5 + [0.9] * (n - 5))
+    runs = []
+    for k in (0, shift):
+        t, y = ca.SX.sym("t"), ca.SX.sym("y", n)
+        f = ca.Function("rot", [t, y], [-np.roll(lam, k) * y])
+        runs.append(solve(f, np.roll(y0, k), list(np.roll(alphas, k)), 1.0, 1e-2,
+                          history="soe", engine="c"))  # fmt: skip
+    assert runs[0].stats["engine"] == "c" and runs[0].stats["soe_modes"] > 4
+    assert np.array_equal(np.roll(runs[0].y, shift, axis=1), runs[1].y)
+
+
+@pytest.mark.parametrize("n_steps", [1, 2, 7, 8, 9, 16, 17, 300])
+def test_c_equals_python_whatever_the_steps_and_the_fold_blocks(n_steps):
+    """The fold of each block of B steps into the modes runs in the next step's lag sums (a
+    rule of the step number, across calls of 256 steps); B = min(LOCAL, N) covers B = 1."""
+    t, y = ca.SX.sym("t"), ca.SX.sym("y", 2)
+    f = ca.Function("fold2", [t, y], [ca.vertcat(-y[0] + ca.sin(t), -0.5 * y[1] * y[0])])
+    c, p = _both(f, [1.0, 0.5], [0.4, 0.9], n_steps * 1e-2, 1e-2)
+    assert np.abs(c.y - p.y).max() <= 1e-14 * np.abs(p.y).max()
