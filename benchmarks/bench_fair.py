@@ -64,6 +64,15 @@ def _run(path: str, scenarios: list[str], tmp: Path) -> tuple[float, dict]:
         return time.perf_counter() - t0, fc
 
 
+def _verdicts(fc: dict) -> dict:
+    out = {(t["scenario"], t["against"], t["metric"]): t.get("verdict") for t in fc["tests"]}
+    for a in fc["ablations"]:
+        out.update(
+            {(t["scenario"], t["against"], t["metric"]): t.get("verdict") for t in a["tests"]}
+        )
+    return out
+
+
 def _p_values(fc: dict) -> dict:
     out = {(t["scenario"], t["against"], t["metric"]): t["p_value"] for t in fc["tests"]}
     for a in fc["ablations"]:
@@ -80,20 +89,31 @@ def main() -> None:
     paths = [p for p in args.paths.split(",") if p]
     if bad := set(paths) - set(PATHS):
         ap.error(f"--paths: expected names of {PATHS}, got {sorted(bad)}")
-    walls, pvals = {}, {}
+    walls, pvals, verdicts, it2 = {}, {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for p in paths:
             walls[p], fc = _run(p, scenarios, Path(tmp))
-            pvals[p] = _p_values(fc)
+            pvals[p], verdicts[p] = _p_values(fc), _verdicts(fc)
+            it2[p] = {k: v.get("verdict") for k, v in fc.get("it2_verdict", {}).items()}
             print(f"{p:>10}: {walls[p]:7.1f} s  (fair comparison of {', '.join(scenarios)} "
                   f"with the shipped tune files)", flush=True)  # fmt: skip
     ref = paths[0]
     for p in paths[1:]:
-        diff = max((abs(pvals[p][k] - v) / max(abs(v), 1e-300)
-                    for k, v in pvals[ref].items() if v is not None and pvals[p].get(k)),
-                   default=0.0)  # fmt: skip
+        diffs = sorted(((abs(pvals[p][k] - v) / max(abs(v), 1e-300), k, v, pvals[p][k])
+                        for k, v in pvals[ref].items() if v is not None and pvals[p].get(k)),
+                       reverse=True)  # fmt: skip
+        diff = diffs[0][0] if diffs else 0.0
         print(f"{p} / {ref}: {walls[p] / walls[ref]:.1f}x the wall time; p-values differ by "
               f"at most {diff:.1e} relative")  # fmt: skip
+        for d, k, v, w in diffs[:5]:
+            if d > 1e-9:
+                print(f"  {' / '.join(map(str, k))}: {ref} p = {v:.3g}, {p} p = {w:.3g}")
+        moved = [k for k, v in verdicts[ref].items() if verdicts[p].get(k) != v]
+        print(f"  verdicts (Holm-adjusted): {len(verdicts[ref]) - len(moved)} of "
+              f"{len(verdicts[ref])} the same" + "".join(
+                  f"; {' / '.join(map(str, k))}: {verdicts[ref][k]} -> {verdicts[p].get(k)}"
+                  for k in moved))  # fmt: skip
+        print(f"  the IT2 verdict: {ref} {it2[ref]}, {p} {it2[p]}")
 
 
 if __name__ == "__main__":
