@@ -64,11 +64,10 @@ def _run(path: str, scenarios: list[str], tmp: Path) -> tuple[float, dict]:
         return time.perf_counter() - t0, fc
 
 
-def _p_values(fc: dict) -> dict:
-    out = {(t["scenario"], t["against"], t["metric"]): t["p_value"] for t in fc["tests"]}
-    for a in fc["ablations"]:
-        out.update({(t["scenario"], t["against"], t["metric"]): t["p_value"] for t in a["tests"]})
-    return out
+def _p_values(fc) -> dict:
+    """``{(scenario, against, metric): p}`` of a :class:`fodesign.compare.fair.FairComparison`."""
+    tests = [*fc.tests, *(t for a in fc.ablations for t in a.tests)]
+    return {(t.scenario, t.against, t.metric): t.p_value for t in tests}
 
 
 def main() -> None:

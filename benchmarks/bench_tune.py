@@ -86,9 +86,9 @@ def main() -> None:
           f"{wall:.1f} s wall (target < {target} s: "
           f"{'met' if wall < target else 'NOT met'}); load average "
           f"{os.getloadavg()[0]:.2f}")  # fmt: skip
-    for t in fc["tests"]:
-        print(f"  {t['scenario']:>9} {t['metric']:>22} proposed vs {t['against']:>5}: "
-              f"p = {t['p_value']}, effect {t['effect']}, {t['verdict']}")  # fmt: skip
+    for t in fc.tests:
+        print(f"  {t.scenario:>9} {t.metric:>22} proposed vs {t.against:>5}: "
+              f"p = {t.p_value}, effect {t.effect}, {t.verdict}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -29,39 +29,40 @@ from types import SimpleNamespace
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def verdicts(fc: dict) -> dict[str, str]:
+def verdicts(fc) -> dict[str, str]:
     """``{what: verdict}`` of one comparison: tests, outperforms_baselines, IT2."""
     from fodesign.compare.fair import GATE_ASIDE
     from fodesign.report.evaluators_fair import fair_outperforms
 
     out = {}
-    for t in fc["tests"]:
-        out[f"{t['scenario']}: proposed vs {t['against']} on {t['metric']}"] = t["verdict"]
-    for a in fc["ablations"]:
-        for t in a["tests"]:
-            out[f"{t['scenario']}: full vs {t['against']} on {t['metric']}"] = t["verdict"]
+    for t in fc.tests:
+        out[f"{t.scenario}: proposed vs {t.against} on {t.metric}"] = t.verdict
+    for a in fc.ablations:
+        for t in a.tests:
+            out[f"{t.scenario}: full vs {t.against} on {t.metric}"] = t.verdict
     aside = gate_aside(fc)
-    for sc in fc["scenarios"]:
+    for sc in fc.scenarios:
         o = fair_outperforms(SimpleNamespace(name=sc), None, fc)
         out[f"{sc}: outperforms_baselines"] = o.verdict
         # a fixed 2B is not "converged" by the rule, so the claim itself is "not checkable"
         # there; what its tests say is the verdict with that gate lifted
         o = fair_outperforms(SimpleNamespace(name=sc), None, aside)
         out[f"{sc}: outperforms_baselines ({GATE_ASIDE})"] = o.verdict
-        out[f"{sc}: IT2"] = fc["it2_verdict"][sc]["verdict"]
+        out[f"{sc}: IT2"] = fc.it2_verdict[sc].verdict
     return out
 
 
-def gate_aside(fc: dict) -> dict:
+def gate_aside(fc):
     """``fc`` with every tuning marked converged: the claim read from its tests alone."""
-    import copy
+    from dataclasses import replace
 
-    out = copy.deepcopy(fc)
-    for per in out["tuned"].values():
-        for t in per.values():
-            t["converged"] = True
-            (t.setdefault("provenance", {}) or {}).pop("provisional", None)
-    return out
+    def converged(arm):
+        prov = arm.result.provenance
+        prov = None if prov is None else replace(prov, provisional=False)
+        return replace(arm, result=replace(arm.result, converged=True, provenance=prov))
+
+    tuned = {sc: {c: converged(arm) for c, arm in per.items()} for sc, per in fc.tuned.items()}
+    return replace(fc, tuned=tuned)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -118,8 +119,8 @@ def main(argv: list[str] | None = None) -> int:
                                         tuned_files=files, shipped=True)  # fmt: skip
             else:
                 first = fair_comparison(scenarios, options=opts, client=client, say=say)
-            budgets = {(sc, c): t["simulations"] for sc, per in first["tuned"].items()
-                       for c, t in per.items()}  # fmt: skip
+            budgets = {(sc, c): arm.result.simulations for sc, per in first.tuned.items()
+                       for c, arm in per.items()}  # fmt: skip
             if args.second_seed:
                 how = f"optimiser seed {OPTIMISER_SEED} vs {OPTIMISER_SEED + 1}, same rule"
                 second = fair_comparison(scenarios, options=opts, client=client, say=say,
@@ -133,8 +134,8 @@ def main(argv: list[str] | None = None) -> int:
                                          fixed_budgets=fixed)  # fmt: skip
     a, b = verdicts(first), verdicts(second)
     changed = [{"what": k, "at_b": a[k], "at_2b": b.get(k)} for k in a if a[k] != b.get(k)]
-    converged = {f"{sc}/{c}": t["converged"] for sc, per in first["tuned"].items()
-                 for c, t in per.items()}  # fmt: skip
+    converged = {f"{sc}/{c}": arm.result.converged for sc, per in first.tuned.items()
+                 for c, arm in per.items()}  # fmt: skip
     record = {
         "how": how, "options": {"tuning_seeds": opts.tuning_seeds,
                                 "evaluation_seeds": opts.evaluation_seeds,
@@ -143,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
         "converged_at_b": converged, "compared": len(a), "changed": changed,
         "gate_aside": {sc: {"at_b": a[f"{sc}: outperforms_baselines ({GATE_ASIDE})"],
                             "at_2b": b.get(f"{sc}: outperforms_baselines ({GATE_ASIDE})")}
-                       for sc in first["scenarios"]},
+                       for sc in first.scenarios},
         "tiny": bool(args.tiny), "wall_time_s": time.perf_counter() - t0,
     }  # fmt: skip
     print(

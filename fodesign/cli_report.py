@@ -9,8 +9,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 from fodesign.errors import EXIT_CONDITIONS_FAIL, EXIT_OK
+
+if TYPE_CHECKING:  # pragma: no cover (the CLI imports no solver to parse its arguments)
+    from fodesign.compare.result import FairComparison
 
 #: What ``fodesign report`` writes into --out (:func:`fodesign.report.build.write_report`).
 REPORT_FILES = ("report.md", "report.html", "metrics.json", "figures/*.png", "figures/*.svg",
@@ -159,7 +163,7 @@ def _check_fair_scenarios(scenario: str, names: list[str], opts) -> None:
 
 
 def _fair_comparison(args: argparse.Namespace, files: tuple[dict | None, bool],
-                     command: str) -> dict | None:  # fmt: skip
+                     command: str) -> FairComparison | None:  # fmt: skip
     """The report's fair comparison (issue 13), unless ``--no-fair-comparison``."""
     if args.no_fair_comparison:
         return None

@@ -77,10 +77,11 @@ assert tuned["objective_final"] <= tuned["objective_initial"]  # the start is a 
 # %%
 options = FairOptions(budget=6, tuning_seeds=2, evaluation_seeds=4, horizon=2.0, step=0.002)
 fc = fair_comparison([str(scenario_file)], options=options, workers=1)
-print(sorted(fc))
+record = fc.to_json()  # a frozen FairComparison; to_json() is metrics.json's record
+print(sorted(record))
 
 # %%
-table = pd.DataFrame(fc["table"])
+table = pd.DataFrame(record["table"])
 table[["controller", "metric", "median", "interval", "blowup_rate", "n"]]
 
 # %% [markdown]
@@ -90,12 +91,12 @@ table[["controller", "metric", "median", "interval", "blowup_rate", "n"]]
 # is that the verdict says so instead of reporting a lucky mean.
 
 # %%
-tests = pd.DataFrame(fc["tests"])
+tests = pd.DataFrame(record["tests"])
 tests[["against", "metric", "p_value", "effect", "median_difference"]]
 
 # %%
-print("tuning seeds", fc["tuning_seeds"], "- evaluation seeds", fc["evaluation_seeds"])
+print("tuning seeds", fc.tuning_seeds, "- evaluation seeds", fc.evaluation_seeds)
 # the protocol's invariant: tuned below the offset, judged at and above it
-assert max(fc["tuning_seeds"]) < EVALUATION_OFFSET <= min(fc["evaluation_seeds"])
+assert max(fc.tuning_seeds) < EVALUATION_OFFSET <= min(fc.evaluation_seeds)
 assert set(tests["against"]) == {"pid", "type1"}
-print("ablation verdict on the IT2 term:", fc["it2_verdict"]["ring3"]["verdict"])
+print("ablation verdict on the IT2 term:", fc.it2_verdict["ring3"].verdict)

@@ -5,7 +5,8 @@
   evaluation seeds, a blow-up ranked worst, the matched-pairs rank-biserial effect) and
   :func:`holm` (Holm--Bonferroni adjustment within a family of tests, issue 21);
 - :mod:`~fodesign.compare.fair`: the orchestration (tuned baselines, held-out evaluation,
-  ablations) whose ``fair_comparison`` dict the report renders.
+  ablations), returning the frozen :class:`~fodesign.compare.result.FairComparison` the report
+  renders (its ``to_json()`` is metrics.json's ``fair_comparison``).
 
 Names are loaded on first use (PEP 562), so ``import fodesign.compare`` imports neither scipy nor
 the simulator.
@@ -27,6 +28,7 @@ _EXPORTS = {
     "median_interval": "stats",
     "holm": "stats",
     "verdict": "stats",
+    "FairComparison": "result",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -20,9 +20,9 @@ draws, horizon :data:`fodesign.tune.HORIZON`):
    within each family of tests behind one claim (:func:`family_of`). "outperforms" only where
    the adjusted p < 0.05 in the claimed direction.
 
-:func:`fair_comparison` returns the JSON-ready ``fair_comparison`` dict of metrics.json
-(``notes`` of the lead: /work/notes_lead/fair_contract.md describes its shape; the report's
-"Fair comparison" section renders it).
+:func:`fair_comparison` returns a frozen :class:`~fodesign.compare.result.FairComparison`
+(its ``to_json()`` is the ``fair_comparison`` record of metrics.json; the report's "Fair
+comparison" section renders it).
 """
 
 from __future__ import annotations
@@ -51,6 +51,15 @@ from fodesign.compare.protocol import (
     fair_scenarios,
     seed_sets,
 )
+from fodesign.compare.result import (
+    Ablation,
+    ComparisonTest,
+    FairComparison,
+    It2Verdict,
+    LeaderSpeed,
+    TableRow,
+    TunedArm,
+)
 from fodesign.compare.stats import HOLM
 from fodesign.compare.tune_files import (
     GATE_ASIDE,
@@ -62,7 +71,6 @@ from fodesign.compare.tune_files import (
     tune_file_name,
     tuned_from,
     tuned_record,
-    tuning_converged,
     write_tune_files,
 )
 from fodesign.metrics import TRANSIENT
@@ -79,9 +87,9 @@ from fodesign.tune import (
 
 __all__ = [
     "COMPARED", "FULL", "GATE_ASIDE", "METRICS", "QUICK", "TABLE3_METRICS", "VARIANTS",
-    "FairOptions", "check_protocol", "check_tune_files", "compared", "fair_comparison",
-    "fair_scenarios", "family_of", "it2_verdict", "seed_sets", "shipped_files", "shipped_path",
-    "shipped_stability", "tuned_from", "tuning_converged", "write_tune_files",
+    "FairComparison", "FairOptions", "TunedArm", "check_protocol", "check_tune_files",
+    "compared", "fair_comparison", "fair_scenarios", "family_of", "it2_verdict", "seed_sets",
+    "shipped_files", "shipped_path", "shipped_stability", "tuned_from", "write_tune_files",
 ]  # fmt: skip
 
 
@@ -206,7 +214,7 @@ def _scenario_tune(scenario: str, opts: FairOptions, tuning: list[int],
             bar.done = done0 + hi  # the plan counted the maximum
             record = tuned_record(res, "tuned", tune_file_name(scenario, ctrl))
             if out is not None:
-                write_json(out / record["file"], json_ready(record))
+                write_json(out / record.file, json_ready(record.to_json()))
         else:
             res = src["content"]
             record = tuned_record(res, src["source"], src["file"])
@@ -285,7 +293,7 @@ def fair_comparison(
     workers: int | None = None,
     scheduler: str | None = None,
     say: Callable[[str], object] = lambda s: None,
-) -> dict:
+) -> FairComparison:
     """Tune, evaluate on held-out seeds and ablate, on each scenario (module docstring).
 
     Parameters
@@ -317,10 +325,10 @@ def fair_comparison(
 
     Returns
     -------
-    dict
-        The ``fair_comparison`` dict (JSON-ready).
+    FairComparison
+        Frozen; :meth:`~fodesign.compare.result.FairComparison.to_json` is the
+        ``fair_comparison`` record of metrics.json.
     """
-    from fodesign.simulation import CONTROLLERS
     from fodesign.sweep import close_client as _close
     from fodesign.sweep import dask_client as _client
 
@@ -360,68 +368,67 @@ def fair_comparison(
                 p.cancel()
         if owned:
             _close(client)
-    table, tests, ablations, samples, blowups = [], [], [], {}, {}
+    source = "shipped" if shipped else ("tuned files" if tuned_files else "tuned")
+    return _assemble(scenarios, parts, options, evaluation, source, stability,
+                     time.perf_counter() - t0)  # fmt: skip
+
+
+def _assemble(scenarios: Sequence[str], parts: dict, options: FairOptions,
+              evaluation: list[int], source: str, stability: dict | None,
+              wall_time_s: float) -> FairComparison:  # fmt: skip
+    """The comparison from every scenario's rows (:func:`_scenario_collect`): summaries, paired
+    tests Holm-adjusted within their families, ablations, IT2 verdicts."""
+    from fodesign.simulation import CONTROLLERS
+
+    table, tests, ablations, samples, blowups, it2 = [], [], [], {}, {}, {}
     for sc, part in parts.items():
         name = Path(sc).stem
         samples[name], blowups[name] = {}, {}
         for ctrl, rows in part["rows"].items():
-            for m, s in summaries(rows, METRICS).items():
-                table.append(
-                    {
-                        "scenario": name,
-                        "controller": ctrl,
-                        "display": CONTROLLERS.display(ctrl),
-                        "metric": m,
-                        **s,
-                    }
-                )
+            table += [TableRow(name, ctrl, CONTROLLERS.display(ctrl), m, s)
+                      for m, s in summaries(rows, METRICS).items()]  # fmt: skip
             samples[name][ctrl] = {m: seed_samples(rows, m) for m in METRICS}
             blowups[name][ctrl] = float(np.mean([r["status"] != "ok" for r in rows]))
         first, *others = part["rows"]
-        for other in others:
-            for m in METRICS:
-                tests.append(
-                    {
-                        "scenario": name,
-                        "controller": first,
-                        "against": other,
-                        **test_pair(part["rows"][first], part["rows"][other], m),
-                    }
-                )
+        tests += [{"scenario": name, "controller": first, "against": other,
+                   **test_pair(part["rows"][first], part["rows"][other], m)}
+                  for other in others for m in METRICS]  # fmt: skip
         full = part["ablations"]["full"]
-        abl_tests = []
+        entries, abl_tests = [], []
         for variant, rows in part["ablations"].items():
-            entry = {"scenario": name, "variant": variant, "description": VARIANTS[variant],
-                     "metrics": summaries(rows, METRICS), "tests": []}  # fmt: skip
+            entry = {"variant": variant, "metrics": summaries(rows, METRICS), "tests": []}
             if variant != "full":
                 entry["tests"] = [{"scenario": name, "controller": "full", "against": variant,
                                    **test_pair(full, rows, m)} for m in METRICS]  # fmt: skip
                 abl_tests += entry["tests"]
                 samples[name][variant] = {m: seed_samples(rows, m) for m in METRICS}
                 blowups[name][variant] = float(np.mean([r["status"] != "ok" for r in rows]))
-            ablations.append(entry)
+            entries.append(entry)
+        # the judge adjusts test records in place (Holm within each family); typed after
         for t in abl_tests:
             t["family"] = family_of(t)
         families(abl_tests, 0.05)
-        part["it2"] = it2_verdict(abl_tests)
+        it2[name] = It2Verdict(**it2_verdict(abl_tests))
+        ablations += [Ablation(name, e["variant"], VARIANTS[e["variant"]], e["metrics"],
+                               tuple(ComparisonTest.from_json(t) for t in e["tests"]))
+                      for e in entries]  # fmt: skip
     for t in tests:
         t["family"] = family_of(t)
     families(tests, 0.05)
-    used = sorted({s for p in parts.values() for t in p["tuned"].values()
-                   for s in t["tuning_seeds"]})  # fmt: skip
+    used = sorted({s for p in parts.values() for arm in p["tuned"].values()
+                   for s in arm.result.tuning_seeds})  # fmt: skip
     if set(used) & set(evaluation):
         raise AssertionError("tuning and evaluation seeds overlap")
-    return json_ready({
-        "scenarios": [Path(s).stem for s in scenarios], "horizon": options.horizon,
-        "step": options.step, "budget": rule.max_budget, "rule": rule.as_dict(),
-        "quick": options == QUICK, "objective": OBJECTIVE, "optimiser": OPTIMISER,
-        "tuning_seeds": used, "evaluation_seeds": evaluation,
-        "source": "shipped" if shipped else ("tuned files" if tuned_files else "tuned"),
-        "metrics": list(METRICS), "alpha": 0.05, "multiplicity": HOLM,
-        "tuned": {Path(s).stem: p["tuned"] for s, p in parts.items()},
-        "table": table, "tests": tests, "ablations": ablations,
-        "it2_verdict": {Path(s).stem: p["it2"] for s, p in parts.items()},
-        "leader_speed": {Path(s).stem: p["leader_speed"] for s, p in parts.items()},
-        "samples": samples, "blowups": blowups, "stability": stability,
-        "wall_time_s": time.perf_counter() - t0,
-    })  # fmt: skip
+    stems = {sc: Path(sc).stem for sc in scenarios}
+    return FairComparison(
+        scenarios=tuple(stems.values()), horizon=options.horizon, step=options.step,
+        rule=options.rule(), quick=options == QUICK, objective=OBJECTIVE, optimiser=OPTIMISER,
+        tuning_seeds=tuple(used), evaluation_seeds=tuple(evaluation), source=source,
+        metrics=tuple(METRICS), alpha=0.05, multiplicity=HOLM,
+        tuned={stems[sc]: dict(p["tuned"]) for sc, p in parts.items()}, table=tuple(table),
+        tests=tuple(ComparisonTest.from_json(t) for t in tests), ablations=tuple(ablations),
+        it2_verdict=it2,
+        leader_speed={stems[sc]: LeaderSpeed.from_json(p["leader_speed"])
+                      for sc, p in parts.items()},
+        samples=samples, blowups=blowups, stability=stability, wall_time_s=wall_time_s,
+    )  # fmt: skip

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from fodesign.compare.protocol import MIN_RELATIVE, PRIMARY, TABLE3_METRICS
-from fodesign.compare.stats import holm, paired_test, summary, verdict
+from fodesign.compare.stats import Summary, holm, paired_test, summary, verdict
 
 __all__ = ["families", "family_of", "it2_verdict", "per_seed", "samples", "summaries",
            "test_pair"]  # fmt: skip
@@ -61,8 +61,8 @@ def test_pair(a_rows, b_rows, metric: str) -> dict:
     return {"metric": metric, **res.as_dict(), "relative_difference": rel}
 
 
-def summaries(rows, metrics) -> dict:
-    """``{metric: summary record}`` of one arm's rows (:func:`~fodesign.compare.stats.summary`)."""
+def summaries(rows, metrics) -> dict[str, Summary]:
+    """``{metric: Summary}`` of one arm's rows (:func:`~fodesign.compare.stats.summary`)."""
     out = {}
     for m in metrics:
         vals, blow = per_seed(rows, m)
@@ -70,7 +70,7 @@ def summaries(rows, metrics) -> dict:
         out[m] = summary(
             [v for v, d in zip(vals, defined, strict=True) if d],
             blowup=[b for b, d in zip(blow, defined, strict=True) if d],
-        ).as_dict()
+        )
     return out
 
 

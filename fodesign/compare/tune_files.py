@@ -8,12 +8,13 @@ from pathlib import Path
 
 from fodesign.atomic import write_json
 from fodesign.compare.protocol import FairOptions, compared, seed_sets
+from fodesign.compare.result import FairComparison, TunedArm
 from fodesign.tune import TuneResult, formulation_sha256, json_ready
 
 __all__ = [
     "GATE_ASIDE", "REGENERATE", "SHIPPED", "check_tune_files", "display_path", "shipped_files",
     "shipped_path", "shipped_stability", "tune_file_name", "tuned_from", "tuned_record",
-    "tuning_converged", "write_tune_files",
+    "write_tune_files",
 ]  # fmt: skip
 
 
@@ -135,25 +136,20 @@ def check_tune_files(files: dict, opts: FairOptions, field: str | None = None) -
     return out
 
 
-def tuning_converged(t: dict) -> bool:
-    """A tune result counts as converged when it says so and is not provisional."""
-    return t.get("converged") is True and not (t.get("provenance") or {}).get("provisional")
-
-
-def write_tune_files(fc: dict, folder: str | Path) -> list[Path]:
-    """Write the tune files of a ``fair_comparison`` dict under ``folder`` (their ``file``)."""
+def write_tune_files(fc: FairComparison, folder: str | Path) -> list[Path]:
+    """Write the tune files of a fair comparison under ``folder`` (their ``file``)."""
     written = []
-    for per in fc["tuned"].values():
-        for res in per.values():
-            if not str(res.get("file", "")).startswith("tuned/"):
+    for per in fc.tuned.values():
+        for arm in per.values():
+            if not arm.file.startswith("tuned/"):
                 continue  # a reused file stays where it is
-            path = Path(folder) / res["file"]
-            write_json(path, json_ready({k: v for k, v in res.items() if k != "file"}))
+            path = Path(folder) / arm.file
+            write_json(path, json_ready({k: v for k, v in arm.to_json().items() if k != "file"}))
             written.append(path)
     return written
 
 
-def tuned_record(res: TuneResult, source: str, file: str) -> dict:
-    """A tune result as the ``fair_comparison`` dict records it: the tune file's content, where
-    it came from (``source``: ``"tuned"``, ``"shipped"`` or ``"tuned files"``) and its ``file``."""
-    return res.as_dict() | {"source": source, "file": file}
+def tuned_record(res: TuneResult, source: str, file: str) -> TunedArm:
+    """A tune result as the comparison records it: where it came from (``source``:
+    ``"tuned"``, ``"shipped"`` or ``"tuned files"``) and its ``file``."""
+    return TunedArm(res, source, file)

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fodesign.check import CheckResult
+from fodesign.compare.result import FairComparison
 from fodesign.document import Figure
 from fodesign.errors import ScenarioError, echo
 from fodesign.options import positive_options
@@ -70,7 +71,7 @@ class Report:
     figures: tuple[FigureItem, ...]
     quick: bool
     reproducibility: dict = field(default_factory=dict)  # command, versions, machine, times
-    fair_comparison: dict | None = None  # issue 13's held-out comparison (sections/fair.py)
+    fair_comparison: FairComparison | None = None  # issue 13, held out (sections/fair.py)
 
     @property
     def scenarios(self) -> tuple[Scenario, ...]:
@@ -308,7 +309,7 @@ def build_report(
     scaling_horizon: float | None = None,
     command: str | None = None,
     progress: bool = True,
-    fair_comparison: dict | None = None,
+    fair_comparison: FairComparison | None = None,
     command_started: float | None = None,
     workers: int | None = None,
 ) -> Report:
@@ -330,10 +331,9 @@ def build_report(
         The command line recorded in the reproducibility block.
     progress : bool
         Stage messages and progress bars on stderr.
-    fair_comparison : dict, optional
-        The ``fair_comparison`` dict of :mod:`fodesign.compare.fair` (issue 13): rendered in the
-        "Fair comparison" section with its figures, written to ``metrics.json``, and the Table 3
-        claims of the scenarios it covers are judged from it.
+    fair_comparison : FairComparison, optional
+        Of :func:`fodesign.compare.fair.fair_comparison` (issue 13): its section and figures,
+        metrics.json's ``fair_comparison``, and the Table 3 claims of the scenarios it covers.
     command_started : float, optional
         ``time.perf_counter()`` when the command started: the recorded wall time is then the
         whole command's (the fair comparison included), not only this function's (issue 21).
@@ -438,7 +438,7 @@ def _with_metrics(report: Report, *, repro: dict, horizon: float | None) -> Repo
         },
     }  # fmt: skip
     if report.fair_comparison is not None:
-        metrics["fair_comparison"] = report.fair_comparison
+        metrics["fair_comparison"] = report.fair_comparison.to_json()
     metrics = clean(metrics)
     return replace(report, metrics=metrics, reproducibility=metrics["reproducibility"])
 

@@ -33,6 +33,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from fodesign.check import CheckResult
+from fodesign.compare.result import FairComparison
 from fodesign.report import evaluators as ev
 from fodesign.report import evaluators_fair as ef
 from fodesign.report import evaluators_runs as er
@@ -70,7 +71,7 @@ class ClaimInputs:
     scaling: RuntimeScaling | None
     step_time: dict = field(default_factory=dict)  # scenario name -> solver s per step
     bias_runs: dict = field(default_factory=dict)  # scenario name -> run record, u_s = cos 2.5t
-    fair_comparison: dict | None = None  # metrics.json "fair_comparison" (issue 13), if run
+    fair_comparison: FairComparison | None = None  # issue 13's held-out comparison, if run
 
 
 @dataclass(frozen=True)

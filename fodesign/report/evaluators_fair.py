@@ -15,8 +15,8 @@ paired_test`). Where it covers the scenario a claim is measured on:
   median), against the paper's value by the usual level rule
   (:func:`fodesign.report.evaluators.at_most`).
 
-A claim depending on a controller whose tuning did not converge (:func:`fodesign.compare.fair.
-tuning_converged`: the stopping rule stopped it at its maximum budget, or the file is
+A claim depending on a controller whose tuning did not converge (:attr:`fodesign.compare.result.
+TunedArm.converged`: the stopping rule stopped it at its maximum budget, or the file is
 provisional) is "not checkable" with :data:`NOT_CONVERGED` as its measurement (issue 21).
 
 Elsewhere (no fair comparison, or a scenario it does not cover) the single-run evaluators of
@@ -31,7 +31,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fodesign.compare.fair import TABLE3_METRICS, tuning_converged
+from fodesign.compare.fair import TABLE3_METRICS
+from fodesign.compare.result import ComparisonTest, FairComparison
 from fodesign.report import paper
 from fodesign.report.evaluators import Outcome, _f, at_most
 from fodesign.scenario.model import Scenario
@@ -63,62 +64,60 @@ def as_float(v) -> float | None:
     return None if v is None else float(v)
 
 
-def fair_of(inp: ClaimInputs, scenario: str) -> dict | None:
+def fair_of(inp: ClaimInputs, scenario: str) -> FairComparison | None:
     """The fair comparison when it covers ``scenario`` (else None: the old evaluators decide)."""
     fc = getattr(inp, "fair_comparison", None)
-    if not fc or scenario not in fc.get("scenarios", ()):
+    if fc is None or scenario not in fc.scenarios:
         return None
     return fc
 
 
-def _seeds_note(fc: dict) -> str:
-    ev, tu = fc.get("evaluation_seeds", []), fc.get("tuning_seeds", [])
+def _seeds_note(fc: FairComparison) -> str:
+    ev, tu = fc.evaluation_seeds, fc.tuning_seeds
     return (f"held-out: {len(ev)} evaluation seeds disjoint from {len(tu)} tuning seeds, "
-            f"horizon {_f(fc.get('horizon'))} s")  # fmt: skip
+            f"horizon {_f(fc.horizon)} s")  # fmt: skip
 
 
-def _test_text(t: dict) -> str:
-    holm = f", p_holm = {_f(t['p_holm'])}" if "p_holm" in t else ""
-    return (f"{t['metric']} {t['verdict']} (p = {_f(t['p_value'])}{holm}, "
-            f"r = {_f(t['effect'])}, Δ = {_f(t.get('median_difference'))})")  # fmt: skip
+def _test_text(t: ComparisonTest) -> str:
+    return (f"{t.metric} {t.verdict} (p = {_f(t.p_value)}, p_holm = {_f(t.p_holm)}, "
+            f"r = {_f(t.effect)}, Δ = {_f(t.median_difference)})")  # fmt: skip
 
 
-def unconverged(fc: dict, scenario: str, controllers) -> Outcome | None:
+def unconverged(fc: FairComparison, scenario: str, controllers) -> Outcome | None:
     """ "not checkable (tuning not converged)" when one of ``controllers`` did not converge."""
-    per = fc.get("tuned", {}).get(scenario, {})
-    bad = [(c, per[c]) for c in controllers if c in per and not tuning_converged(per[c])]
+    per = fc.tuned.get(scenario, {})
+    bad = [(c, per[c].result) for c in controllers if c in per and not per[c].converged]
     if not bad:
         return None
     why = "; ".join(
         f"{'proposed' if c == 'symbolic' else paper.ROW_LABELS.get(c, c)}: "
-        f"{'provisional file, ' if (t.get('provenance') or {}).get('provisional') else ''}"
-        f"stopped by {t.get('stop_reason')} after {t.get('simulations')} simulations"
+        f"{'provisional file, ' if t.provenance is not None and t.provenance.provisional else ''}"
+        f"stopped by {t.stop_reason} after {t.simulations} simulations"
         for c, t in bad
     )
     return Outcome(NOT_CONVERGED, "not checkable",
                    f"{_seeds_note(fc)}; not checkable ({NOT_CONVERGED}): {why}")  # fmt: skip
 
 
-def fair_outperforms(sc: Scenario, inp: ClaimInputs, fc: dict) -> Outcome:
+def fair_outperforms(sc: Scenario, inp: ClaimInputs, fc: FairComparison) -> Outcome:
     """``outperforms_baselines`` from the paired tests of the fair comparison on ``sc``."""
     stop = unconverged(fc, sc.name, ("symbolic", *BASELINES))
     if stop is not None:
         return stop
-    tests = [t for t in fc.get("tests", []) if t.get("scenario") == sc.name
-             and t.get("controller", "symbolic") == "symbolic"
-             and t.get("metric") in TABLE3_METRICS]  # fmt: skip
+    tests = [t for t in fc.tests if t.scenario == sc.name and t.controller == "symbolic"
+             and t.metric in TABLE3_METRICS]  # fmt: skip
     parts, counts, verdicts = [], [], set()
     for ctrl in BASELINES:
         label = paper.ROW_LABELS[ctrl]
-        mine = [t for t in tests if t.get("against") == ctrl]
+        mine = [t for t in tests if t.against == ctrl]
         if not mine:
             return Outcome(None, "not checkable", f"{_seeds_note(fc)}; no test against the tuned "
                            f"{label}")  # fmt: skip
-        wins = sum(t["verdict"] == "outperforms" for t in mine)
-        verdicts.update(t["verdict"] for t in mine)
+        wins = sum(t.verdict == "outperforms" for t in mine)
+        verdicts.update(t.verdict for t in mine)
         counts.append(f"{wins}/{len(mine)} vs tuned {label}")
         parts.append(f"vs tuned {label}: " + ", ".join(_test_text(t) for t in mine))
-    alpha = next((t["alpha"] for t in tests if "alpha" in t), fc.get("alpha", 0.05))
+    alpha = next((t.alpha for t in tests if t.alpha is not None), fc.alpha)
     ev = (f"{_seeds_note(fc)}; Wilcoxon signed-rank, two-sided, alpha = {alpha:g} on "
           f"Holm-Bonferroni adjusted p over the {len(tests)} tests, effect = "
           f"matched-pairs rank-biserial (> 0: proposed lower), Δ = Hodges-Lehmann median "
@@ -137,9 +136,9 @@ def fair_outperforms(sc: Scenario, inp: ClaimInputs, fc: dict) -> Outcome:
     return Outcome("; ".join(counts), verdict, ev)
 
 
-def _samples_median(fc: dict, scenario: str, ctrl: str, metric: str) -> float | None:
+def _samples_median(fc: FairComparison, scenario: str, ctrl: str, metric: str) -> float | None:
     """Median over every evaluation seed with a blow-up (null) counted as +inf."""
-    vals = fc.get("samples", {}).get(scenario, {}).get(ctrl, {}).get(metric)
+    vals = fc.samples.get(scenario, {}).get(ctrl, {}).get(metric)
     if not vals:
         return None
     return float(np.median([math.inf if v is None else as_float(v) for v in vals]))
@@ -158,23 +157,23 @@ def fair_baseline(
         stop = unconverged(fc, sc.name, (ctrl,))
         if stop is not None:
             return stop
-        key = metric if metric in fc.get("metrics", ()) else METRIC_FALLBACK.get(metric, metric)
-        row = next((r for r in fc.get("table", []) if r.get("scenario") == sc.name
-                    and r.get("controller") == ctrl and r.get("metric") == key), None)  # fmt: skip
+        key = metric if metric in fc.metrics else METRIC_FALLBACK.get(metric, metric)
+        row = next((r.summary for r in fc.table if r.scenario == sc.name
+                    and r.controller == ctrl and r.metric == key), None)  # fmt: skip
         if row is None:
             return Outcome(None, "not checkable", f"{_seeds_note(fc)}; no {key} of the tuned "
                            f"{label}")  # fmt: skip
         med = _samples_median(fc, sc.name, ctrl, key)
-        rate = float(row.get("blowup_rate") or 0.0)
+        rate = float(row.blowup_rate)
         how = "over every evaluation seed, a blow-up counted as +inf"
         if med is None:  # no per-seed samples: the table's (non-blow-up) median
-            med = math.inf if rate >= 0.5 else row["median"]
+            med = math.inf if rate >= 0.5 else row.median
             how = "of the runs that did not blow up (no per-seed samples)"
-        lo, hi = row.get("interval") or (None, None)
+        lo, hi = row.interval or (None, None)
         ev = (f"{_seeds_note(fc)}; tuned {label}, {key}"
               + (f" (the fair comparison's stand-in for {metric})" if key != metric else "")
-              + f": median {_f(med)} {how}; non-blow-up median {_f(row.get('median'))} "
-              f"[95 % interval {_f(lo)}, {_f(hi)}], mean {_f(row.get('mean'))}, blow-up rate "
+              + f": median {_f(med)} {how}; non-blow-up median {_f(row.median)} "
+              f"[95 % interval {_f(lo)}, {_f(hi)}], mean {_f(row.mean)}, blow-up rate "
               f"{rate:.0%}")  # fmt: skip
         if med is None or not math.isfinite(med):
             return Outcome(

@@ -14,6 +14,7 @@ from fodesign.compare.fair import (
     METRICS,
     QUICK,
     VARIANTS,
+    FairComparison,
     FairOptions,
     fair_comparison,
     it2_verdict,
@@ -113,8 +114,11 @@ def test_a_tune_file_tuned_on_an_evaluation_seed_is_refused(client, tmp_path):
 
 
 def test_a_tiny_comparison_fills_every_key_of_the_contract(client, tmp_path):
-    fc = fair_comparison(["repaired"], options=TINY, client=client, out=tmp_path)
+    typed = fair_comparison(["repaired"], options=TINY, client=client, out=tmp_path)
+    fc = typed.to_json()
     json.dumps(fc, allow_nan=False)  # JSON-ready, no NaN/inf
+    assert FairComparison.from_json(fc).to_json() == fc  # reads back unchanged
+    assert typed.tuned["repaired"]["pid"].result.controller == "pid"
     for key in ("tuning_seeds", "evaluation_seeds", "table", "tests", "ablations", "tuned",
                 "samples", "blowups", "leader_speed", "it2_verdict"):  # fmt: skip
         assert key in fc

@@ -1,5 +1,6 @@
 """The "Fair comparison" section and the Table 3 claims judged from a fair comparison (issue 13),
-on synthetic ``fair_comparison`` dicts built with the real statistics of fodesign.compare."""
+on synthetic ``fair_comparison`` records built with the real statistics of fodesign.compare
+(read as the report receives them: :meth:`FairComparison.from_json`)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ import numpy as np
 import pytest
 
 from fodesign.compare.judge import families, family_of
-from fodesign.compare.stats import paired_test, summary
+from fodesign.compare.result import FairComparison
+from fodesign.compare.stats import HOLM, paired_test, summary
 from fodesign.document import Document
 from fodesign.document.html import render_html
 from fodesign.document.markdown import render_markdown
@@ -23,6 +25,7 @@ from fodesign.report.figures.fair import fair_figures, plot_fair_samples
 from fodesign.report.jsonify import clean
 from fodesign.report.sections import SECTIONS
 from fodesign.scenario import load_scenario
+from fodesign.tune import StoppingRule, TuneProvenance, TuneResult
 
 METRICS = ["rmse_after_transient", "overshoot_percent", "settling_time", "itae"]
 SCENARIOS = ["repaired", "moving"]
@@ -56,7 +59,8 @@ def _fair(*, pid_wins_overshoot: bool) -> dict:
         for ctrl in ("symbolic", "pid", "type1"):
             for m in METRICS:
                 row = summary(s[ctrl][m], blowup=None).as_dict()
-                table.append({"scenario": sc, "controller": ctrl, "metric": m, **row})
+                table.append({"scenario": sc, "controller": ctrl, "display": ctrl, "metric": m,
+                              **row})  # fmt: skip
         for against in ("pid", "type1"):
             for m in METRICS:
                 t = paired_test(s["symbolic"][m], s[against][m], blowup_a=None,
@@ -76,28 +80,35 @@ def _fair(*, pid_wins_overshoot: bool) -> dict:
     for t in tests:
         t["family"] = family_of(t)
     families(tests, 0.05)
-    tuned = {sc: {c: {"gains": {"baselines.pid.kp": 1.7, "baselines.pid.ki": [0.1, 0.2, 0.3]},
-                      "objective": "ITAE + 0.01 effort", "objective_initial": 9.5,
-                      "objective_final": 1.25, "budget": 40, "tuning_seeds": TUNE,
-                      "file": f"tuned/{sc}_{c}.json", "converged": True, "candidates": 10,
-                      "simulations": 40, "stop_reason": "converged", "source": "tuned",
-                      "best_so_far": [9.5, 3.0, 2.0, 1.3, 1.26, 1.25, 1.25, 1.25, 1.25, 1.25],
-                      "provenance": {"command": f"zq-made-by-{c}", "formulation_sha256": "ab" * 32,
-                                     "versions": {"fodesign": "0"}}}
+    rule = StoppingRule(8, 40)
+    tuned = {sc: {c: TuneResult(
+        scenario=sc, controller=c, objective="ITAE + 0.01 effort",
+        gains={"baselines.pid.kp": 1.7, "baselines.pid.ki": (0.1, 0.2, 0.3)},
+        objective_initial=9.5, objective_final=1.25, budget=40, rule=rule,
+        tuning_seeds=tuple(TUNE), converged=True, candidates=10, simulations=40,
+        stop_reason="converged", blowups_on_tuning_seeds=(),
+        best_so_far=(9.5, 3.0, 2.0, 1.3, 1.26, 1.25, 1.25, 1.25, 1.25, 1.25),
+        provenance=TuneProvenance(command=f"zq-made-by-{c}", budget=rule.as_dict(),
+                                  tuning_seeds=tuple(TUNE), optimiser="nm", optimiser_seed=0,
+                                  versions={"fodesign": "0"}, formulation_sha256="ab" * 32),
+    ).as_dict() | {"source": "tuned", "file": f"tuned/{sc}_{c}.json"}
                   for c in ("symbolic", "pid", "type1")}
              for sc in SCENARIOS}  # fmt: skip
     return {
-        "scenarios": SCENARIOS, "horizon": 10.0, "step": 0.001, "quick": True,
+        "scenarios": SCENARIOS, "horizon": 10.0, "step": 0.001, "budget": 40,
+        "rule": rule.as_dict(), "quick": True,
         "objective": "mean over tuning seeds of ITAE(max_i dist(s_i, Co)) + 0.01 effort",
         "optimiser": "Nelder-Mead with 3 restarts", "tuning_seeds": TUNE,
-        "evaluation_seeds": EVAL, "metrics": METRICS, "tuned": tuned, "table": table,
+        "evaluation_seeds": EVAL, "source": "tuned", "metrics": METRICS, "alpha": 0.05,
+        "multiplicity": HOLM, "tuned": tuned, "table": table,
         "tests": tests, "ablations": ablations,
         "it2_verdict": {sc: {"verdict": "no measurable help", "detail": "zq-it2-detail"}
                         for sc in SCENARIOS},
         "leader_speed": {sc: {"window": [5.0, 10.0], "speed_min": 0.8, "speed_mean": 1.9,
-                              "displacement": 4.2} for sc in SCENARIOS},
+                              "speed_max": 2.5, "displacement": 4.2} for sc in SCENARIOS},
         "samples": samples,
-        "blowups": {sc: {"type1": 7 / 12} for sc in SCENARIOS}, "wall_time_s": 12.5,
+        "blowups": {sc: {"type1": 7 / 12} for sc in SCENARIOS}, "stability": None,
+        "wall_time_s": 12.5,
     }  # fmt: skip
 
 
@@ -106,9 +117,14 @@ def repaired():
     return load_scenario("repaired")
 
 
+def _typed(fair: dict | None) -> FairComparison | None:
+    """The synthetic record as the report receives it (the tests edit the record first)."""
+    return None if fair is None else FairComparison.from_json(fair)
+
+
 def _inputs(sc, fair) -> ClaimInputs:
     return ClaimInputs(subject=sc, companions=(), checks={}, runs={}, chaos={}, per_update=None,
-                       scaling=None, fair_comparison=fair)  # fmt: skip
+                       scaling=None, fair_comparison=_typed(fair))  # fmt: skip
 
 
 def _spec(cid: str):
@@ -211,13 +227,13 @@ def test_section_renders_in_html_and_markdown_and_writes_its_figures(
     repaired, tmp_path, monkeypatch
 ):
     fair = _fair(pid_wins_overshoot=True)
-    figs = tuple(fair_figures(fair))
+    figs = tuple(fair_figures(_typed(fair)))
     assert [s for s, _ in figs] == ["fair:repaired"] * 2 + ["fair:moving"] * 2
     spec = _spec("outperforms_baselines")
     inp = _inputs(repaired, fair)
     claim = Claim(spec, "repaired", spec.evaluate(repaired, inp),
                   (ScenarioOutcome("moving", spec.evaluate(repaired, inp)),))  # fmt: skip
-    report = SimpleNamespace(fair_comparison=fair, figures=figs, claims=(claim,),
+    report = SimpleNamespace(fair_comparison=_typed(fair), figures=figs, claims=(claim,),
                              metrics={"fair_comparison": clean(fair)})  # fmt: skip
     doc = _document(report)
     md, html = render_markdown(doc), render_html(doc)
@@ -243,7 +259,7 @@ def test_section_renders_in_html_and_markdown_and_writes_its_figures(
 def test_seed_overlap_is_shown_and_no_fair_comparison_omits_the_section():
     fair = _fair(pid_wins_overshoot=False)
     fair["tuning_seeds"] = [1, 100]
-    doc = _document(SimpleNamespace(fair_comparison=fair, figures=(), claims=()))
+    doc = _document(SimpleNamespace(fair_comparison=_typed(fair), figures=(), claims=()))
     assert "Tuning and evaluation seeds overlap" in render_markdown(doc)
     assert SECTIONS.get("fair")(SimpleNamespace(fair_comparison=None)) is None
 
@@ -258,7 +274,8 @@ def test_build_report_carries_the_fair_comparison_end_to_end(tmp_path):
     """``build_report(..., fair_comparison=...)``: metrics.json (schema-valid), the claims on the
     covered scenario, the section and its figures in both pages."""
     fair = _fair(pid_wins_overshoot=False)
-    rep = build.build_report("repaired", quick=True, progress=False, fair_comparison=fair)
+    rep = build.build_report("repaired", quick=True, progress=False,
+                             fair_comparison=_typed(fair))  # fmt: skip
     build.write_report(rep, tmp_path / "r")
     m = json.loads((tmp_path / "r" / "metrics.json").read_text(encoding="utf-8"))
     schema = json.loads(resources.files("fodesign").joinpath("schemas/metrics.schema.json")
@@ -281,7 +298,7 @@ def test_tuning_curves_share_one_axis_and_mark_the_stopping_points():
     per = fair["tuned"]["repaired"]
     per["pid"] = dict(per["pid"], converged=False, stop_reason="max_budget",
                       best_so_far=[9.0, 8.0, 7.0, 6.0, 5.0])  # fmt: skip
-    fig = plot_tuning_curves(per)
+    fig = plot_tuning_curves(_typed(fair).tuned["repaired"])
     (ax,) = fig.axes
     lines = [ln for ln in ax.get_lines() if ln.get_linestyle() == "-"]
     assert len(lines) == 3 and ax.get_xlabel().startswith("simulations")
@@ -296,7 +313,7 @@ def test_a_controller_whose_tuning_did_not_converge_makes_its_claims_not_checkab
     fair = _fair(pid_wins_overshoot=False)
     fair["tuned"]["repaired"]["pid"].update(converged=False, stop_reason="max_budget")
     # the command started 1000 s ago (a fair comparison ran first): the whole command is timed
-    rep = build.build_report("repaired", quick=True, progress=False, fair_comparison=fair,
+    rep = build.build_report("repaired", quick=True, progress=False, fair_comparison=_typed(fair),
                              command_started=time.perf_counter() - 1000.0)  # fmt: skip
     build.write_report(rep, tmp_path / "r")
     m = json.loads((tmp_path / "r" / "metrics.json").read_text(encoding="utf-8"))

@@ -2,8 +2,8 @@
 
 Each panel is one metric (lower is better); each box one controller or ablation variant over
 the held-out evaluation seeds (quartiles, whiskers at 1.5 IQR, every seed a dot). Runs that blew
-up (``null`` in ``fair_comparison["samples"]``) and runs that never met the band (``+inf``) have
-no position on the axis: they are drawn as markers above the boxes with their count, so nothing
+up (``None`` in ``FairComparison.samples``) and runs that never met the band (``+inf``) have no
+position on the axis: they are drawn as markers above the boxes with their count, so nothing
 is dropped silently (the paired tests rank them worst, :mod:`fodesign.compare.stats`).
 Matplotlib Figures made directly, never through pyplot (as :mod:`fodesign.report.figures.runs`).
 """
@@ -11,10 +11,12 @@ Matplotlib Figures made directly, never through pyplot (as :mod:`fodesign.report
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 from matplotlib.figure import Figure as MplFigure
 
+from fodesign.compare.result import FairComparison, TunedArm
 from fodesign.document import Figure
 from fodesign.report import paper
 from fodesign.report.evaluators_fair import BASELINES, as_float
@@ -37,7 +39,7 @@ def label(name: str) -> str:
     return name
 
 
-def _order(samples: dict) -> list[str]:
+def _order(samples: Mapping) -> list[str]:
     first = [c for c in ("symbolic", *BASELINES) if c in samples]
     return first + [k for k in samples if k not in first]
 
@@ -107,27 +109,28 @@ CURVE_CAPTION = ("Tuning curves (issue 21): the best-so-far objective on the tun
                  "converged); the dashed line is the maximum budget.")  # fmt: skip
 
 
-def plot_tuning_curves(tuned: dict, *, title: str = "") -> MplFigure | None:
+def plot_tuning_curves(tuned: Mapping[str, TunedArm], *, title: str = "") -> MplFigure | None:
     """Best-so-far objective against simulations for each controller of ``tuned`` (one
-    scenario's ``fair_comparison["tuned"]`` entry), stopping points marked (None: no curve)."""
-    names = [c for c in _order(tuned) if tuned[c].get("best_so_far")]
+    scenario's :attr:`FairComparison.tuned` entry), stopping points marked (None: no curve)."""
+    names = [c for c in _order(tuned) if tuned[c].result.best_so_far]
     if not names:
         return None
     fig = MplFigure(figsize=(6.4, 3.8), layout="constrained")
     ax = fig.subplots()
-    positive = all(v is not None and float(v) > 0 for c in names for v in tuned[c]["best_so_far"])
+    positive = all(v is not None and float(v) > 0 for c in names
+                   for v in tuned[c].result.best_so_far)  # fmt: skip
     for c in names:
-        t = tuned[c]
-        per = max(len(t.get("tuning_seeds") or []), 1)
-        y = [float(v) for v in t["best_so_far"]]
+        t = tuned[c].result
+        per = max(len(t.tuning_seeds), 1)
+        y = [float(v) for v in t.best_so_far]
         x = [per * (k + 1) for k in range(len(y))]
         color = fg.CONTROLLER_COLORS.get(c, "tab:purple")
         ax.plot(x, y, "-", drawstyle="steps-post", color=color, lw=1.4, label=label(c))
-        ok = t.get("converged") is True
+        ok = t.converged is True
         ax.plot(x[-1], y[-1], "o" if ok else "x", color=color, ms=8, mfc=color if ok else "none",
                 mew=2)  # fmt: skip
-        if t.get("budget"):
-            ax.axvline(float(t["budget"]), color=color, lw=0.6, ls="--", alpha=0.6)
+        if t.budget:
+            ax.axvline(float(t.budget), color=color, lw=0.6, ls="--", alpha=0.6)
     if positive:
         ax.set_yscale("log")
     ax.set_xlabel("simulations (candidates × tuning seeds)")
@@ -139,22 +142,21 @@ def plot_tuning_curves(tuned: dict, *, title: str = "") -> MplFigure | None:
     return fig
 
 
-def fair_figures(fair: dict) -> list[tuple[str, Figure]]:
-    """``(section, Figure)`` per scenario of ``fair["samples"]`` (section ``fair:<scenario>``)."""
+def fair_figures(fair: FairComparison) -> list[tuple[str, Figure]]:
+    """``(section, Figure)`` per scenario of ``fair.samples`` (section ``fair:<scenario>``)."""
     out = []
-    n = len(fair.get("evaluation_seeds", []))
-    for sc in fair.get("scenarios", []):
-        curves = plot_tuning_curves(fair.get("tuned", {}).get(sc, {}),
-                                    title=f"{sc}: tuning curves")  # fmt: skip
+    n = len(fair.evaluation_seeds)
+    for sc in fair.scenarios:
+        curves = plot_tuning_curves(fair.tuned.get(sc, {}), title=f"{sc}: tuning curves")
         if curves is not None:
             png, svg = fg.render_figure(curves)
             out.append((SECTION_PREFIX + sc, Figure(f"{sc}_tuning_curves",
                                                     f"{sc}: tuning curves", CURVE_CAPTION, png,
                                                     svg)))  # fmt: skip
-        samples = fair.get("samples", {}).get(sc)
+        samples = fair.samples.get(sc)
         if not samples:
             continue
-        fig = plot_fair_samples(samples, list(fair.get("metrics", [])),
+        fig = plot_fair_samples(samples, list(fair.metrics),
                                 title=f"{sc}: held-out samples, {n} evaluation seeds")  # fmt: skip
         if fig is None:
             continue

@@ -1,16 +1,19 @@
 """The "Fair comparison" section (issue 13): tuned baselines, held-out seeds, paired tests,
 ablations of the adaptive law, the moving hull, per-seed distributions.
 
-It renders ``report.fair_comparison`` (the ``fair_comparison`` dict of ``metrics.json``, built by
-:mod:`fodesign.compare.fair`) and is omitted when the report has none. Statistics are those of
+It renders ``report.fair_comparison`` (a :class:`~fodesign.compare.result.FairComparison`, built
+by :mod:`fodesign.compare.fair`) and is omitted when the report has none. Statistics are those of
 :mod:`fodesign.compare.stats`; the Table 3 claims it decides are
 :mod:`fodesign.report.evaluators_fair`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 from fodesign.compare import stats
 from fodesign.compare.fair import GATE_ASIDE
+from fodesign.compare.result import ComparisonTest, FairComparison, TableRow, TunedArm
 from fodesign.document import (
     Callout,
     Paragraph,
@@ -50,32 +53,27 @@ def _rate(x) -> str:
     return "—" if x is None else f"{float(x):.0%}"
 
 
-def _rule(fc: dict) -> str:
-    r = fc.get("rule") or {}
-    if not r:
-        budgets = sorted({t.get("budget") for per in fc.get("tuned", {}).values()
-                          for t in per.values() if t.get("budget") is not None})  # fmt: skip
-        return "budget " + (", ".join(f"{x:g}" for x in budgets) or "—") + " simulations"
-    return (f"until the best-so-far objective improved by less than {100 * r['rtol']:g} % over "
-            f"the last {100 * r['window']:g} % of the candidates (at least one simplex), after "
-            f"at least {r['min_budget']} and at most {r['max_budget']} simulations (candidates × "
+def _rule(fc: FairComparison) -> str:
+    r = fc.rule
+    return (f"until the best-so-far objective improved by less than {100 * r.rtol:g} % over "
+            f"the last {100 * r.window:g} % of the candidates (at least one simplex), after "
+            f"at least {r.min_budget} and at most {r.max_budget} simulations (candidates × "
             f"tuning seeds); stopping at the maximum is “not converged”")  # fmt: skip
 
 
-def _method(fc: dict) -> list:
-    tu, ev = list(fc.get("tuning_seeds", [])), list(fc.get("evaluation_seeds", []))
+def _method(fc: FairComparison) -> list:
+    tu, ev = list(fc.tuning_seeds), list(fc.evaluation_seeds)
     text = rich(
         b("Method."), " Every controller's free parameters (the baselines' gains and scalings, "
         "the proposed method's adaptation rates γ₃..γ₈ and sign slope; ε₁, ε₂ of (18) do not "
         "enter the simulated law) are tuned by the same optimiser on the same "
         "objective with the same stopping rule and limits, on tuning seeds only; every verdict "
         "below is computed on evaluation seeds never seen by the tuner. Objective: ",
-        fc.get("objective", "—"), ". Optimiser: ", fc.get("optimiser", "—"), ". Stopping: ",
+        fc.objective or "—", ". Optimiser: ", fc.optimiser or "—", ". Stopping: ",
         _rule(fc), ". Seeds: ",
-        f"{len(tu)} tuning, {len(ev)} evaluation. Horizon {num(fc.get('horizon'))} s, step "
-        f"h = {num(fc.get('step'))} s", " (quick)" if fc.get("quick") else "",
-        f"; the comparison took {seconds(fc.get('wall_time_s'))}." if fc.get("wall_time_s")
-        else ".",
+        f"{len(tu)} tuning, {len(ev)} evaluation. Horizon {num(fc.horizon)} s, step "
+        f"h = {num(fc.step)} s", " (quick)" if fc.quick else "",
+        f"; the comparison took {seconds(fc.wall_time_s)}." if fc.wall_time_s else ".",
     )  # fmt: skip
     stat = rich(
         "Statistics: per controller and metric, mean and median over the runs that did not blow "
@@ -113,48 +111,48 @@ def _gains(g) -> str:
     return num(g)
 
 
-def _state(t: dict) -> str:
-    if (t.get("provenance") or {}).get("provisional"):
+def _state(arm: TunedArm) -> str:
+    t = arm.result
+    if t.provenance is not None and t.provenance.provisional:
         return "provisional (not converged)"
-    if t.get("converged") is True:
+    if t.converged is True:
         return "converged"
-    return f"not converged ({t.get('stop_reason') or 'unknown'})"
+    return f"not converged ({t.stop_reason or 'unknown'})"
 
 
-def _sources(per: dict) -> list:
+def _sources(per: Mapping[str, TunedArm]) -> list:
     """ "tuned gains from <file>, made by <command>" per controller (issue 21)."""
     out = []
     for ctrl in sorted(per, key=lambda c: (_ORDER + (c,)).index(c)):
-        t = per[ctrl]
-        prov = t.get("provenance") or {}
-        how = {"shipped": "shipped", "tuned": "tuned in this run"}.get(t.get("source"), "reused")
-        made = prov.get("command")
+        arm = per[ctrl]
+        t, prov = arm.result, arm.result.provenance
+        how = {"shipped": "shipped", "tuned": "tuned in this run"}.get(arm.source, "reused")
+        made = None if prov is None else prov.command
+        sha = None if prov is None else prov.formulation_sha256
         out.append(Paragraph(rich(label(ctrl), f" ({how}): tuned gains from ",
-                                  code(t.get("file") or "—"), ", made by ",
+                                  code(arm.file or "—"), ", made by ",
                                   code(made) if made else "an unrecorded command",
-                                  f"; formulation {str(prov.get('formulation_sha256'))[:12]}, "
-                                  f"{_state(t)}"
+                                  f"; formulation {str(sha)[:12]}, {_state(arm)}"
                                   + (", blows up on tuning seeds "
-                                     + ", ".join(map(str, t["blowups_on_tuning_seeds"]))
-                                     if t.get("blowups_on_tuning_seeds") else "")
+                                     + ", ".join(map(str, t.blowups_on_tuning_seeds))
+                                     if t.blowups_on_tuning_seeds else "")
                                   + "."), note=True))  # fmt: skip
     return out
 
 
-def _tuned(fc: dict, sc: str) -> list:
-    per = fc.get("tuned", {}).get(sc, {})
+def _tuned(fc: FairComparison, sc: str) -> list:
+    per = fc.tuned.get(sc, {})
     if not per:
         return [Paragraph(("No tuned gains recorded for this scenario.",), note=True)]
     rows = []
     for ctrl in sorted(per, key=lambda c: (_ORDER + (c,)).index(c)):
-        t = per[ctrl]
-        st = _state(t)
-        rows.append(((label(ctrl),), (_gains(t.get("gains")),),
-                     (f"{num(t.get('objective_initial'))} → {num(t.get('objective_final'))}",),
-                     (num(t.get("candidates")),), (num(t.get("simulations")),),
-                     (str(len(t.get("tuning_seeds") or [])),),
+        arm = per[ctrl]
+        t, st = arm.result, _state(arm)
+        rows.append(((label(ctrl),), (_gains(t.variant),),
+                     (f"{num(t.objective_initial)} → {num(t.objective_final)}",),
+                     (num(t.candidates),), (num(t.simulations),), (str(len(t.tuning_seeds)),),
                      (status(st, True) if st == "converged" else status(st, False),),
-                     (code(t["file"]) if t.get("file") else "—",)))  # fmt: skip
+                     (code(arm.file) if arm.file else "—",)))  # fmt: skip
     return [
         Table(
             (
@@ -175,26 +173,24 @@ def _tuned(fc: dict, sc: str) -> list:
     ]
 
 
-def _sort_key(fc: dict, row: dict) -> tuple:
-    metrics = list(fc.get("metrics", []))
-    m = row.get("metric")
-    c = row.get("controller")
-    return (metrics.index(m) if m in metrics else len(metrics),
-            _ORDER.index(c) if c in _ORDER else len(_ORDER))  # fmt: skip
+def _sort_key(fc: FairComparison, metric: str, controller: str) -> tuple:
+    metrics = fc.metrics
+    return (metrics.index(metric) if metric in metrics else len(metrics),
+            _ORDER.index(controller) if controller in _ORDER else len(_ORDER))  # fmt: skip
 
 
-def _table(fc: dict, sc: str) -> Table:
-    rows = sorted((r for r in fc.get("table", []) if r.get("scenario") == sc),
-                  key=lambda r: _sort_key(fc, r))  # fmt: skip
+def _table(fc: FairComparison, sc: str) -> Table:
+    rows: list[TableRow] = sorted((r for r in fc.table if r.scenario == sc),
+                                  key=lambda r: _sort_key(fc, r.metric, r.controller))  # fmt: skip
     out = tuple(
         (
-            (r["metric"],),
-            (label(r["controller"]),),
-            (num(r.get("mean")),),
-            (num(r.get("median")),),
-            _interval(r.get("interval"), r.get("coverage")),
-            (str(r.get("n", "—")),),
-            (_rate(r.get("blowup_rate")),),
+            (r.metric,),
+            (label(r.controller),),
+            (num(r.summary.mean),),
+            (num(r.summary.median),),
+            _interval(r.summary.interval, r.summary.coverage),
+            (str(r.summary.n),),
+            (_rate(r.summary.blowup_rate),),
         )
         for r in rows
     )
@@ -214,28 +210,24 @@ def _table(fc: dict, sc: str) -> Table:
     )
 
 
-def _test_rows(tests: list, fc: dict) -> tuple:
-    tests = sorted(
-        tests,
-        key=lambda t: _sort_key(fc, {"metric": t.get("metric"), "controller": t.get("against")}),
-    )
-    return tuple(((t["metric"],), (label(t.get("against", "—")),), (num(t.get("p_value")),),
-                  (num(t.get("p_holm")),), (muted(str(t.get("family", "—")).split(":")[0]),),
-                  (num(t.get("effect")),), (num(t.get("median_difference")),),
-                  (_verdict(t.get("verdict", "—")),), (str(t.get("n", "—")),))
+def _test_rows(tests: list[ComparisonTest], fc: FairComparison) -> tuple:
+    tests = sorted(tests, key=lambda t: _sort_key(fc, t.metric, t.against))
+    return tuple(((t.metric,), (label(t.against),), (num(t.p_value),), (num(t.p_holm),),
+                  (muted(t.family.split(":")[0]),), (num(t.effect),),
+                  (num(t.median_difference),), (_verdict(t.verdict),), (str(t.n),))
                  for t in tests)  # fmt: skip
 
 
-def _tests(fc: dict, sc: str) -> Table:
-    tests = [t for t in fc.get("tests", []) if t.get("scenario") == sc]
+def _tests(fc: FairComparison, sc: str) -> Table:
+    tests = [t for t in fc.tests if t.scenario == sc]
     return Table((("metric",), ("proposed vs",), ("p (Wilcoxon)",), ("p_holm",), ("family",),
                   ("effect r",), ("Δ median",), ("verdict (p_holm)",), ("n",)),
                  _test_rows(tests, fc), frozenset({2, 3, 5, 6, 8}),
                  ("Paired tests, proposed against each tuned baseline",))  # fmt: skip
 
 
-def _stability(fc: dict) -> list:
-    st = fc.get("stability")
+def _stability(fc: FairComparison) -> list:
+    st = fc.stability  # benchmarks/fair_stability.py's own record
     if not st:
         return [Paragraph(rich(b("Verdict stability: "), "not measured for these tune files "
                                "(python benchmarks/fair_stability.py measures it)."),
@@ -260,27 +252,28 @@ def _stability(fc: dict) -> list:
                       note=True)]  # fmt: skip
 
 
-def _arm(t: dict) -> tuple:
+def _arm(t: ComparisonTest | None) -> tuple:
     """A test's verdict naming its first arm (``full: outperforms``): the orientation is data."""
-    if not t.get("verdict"):
+    if t is None:
         return ("—",)
-    return (f"{label(t.get('controller', '?'))}: ", _verdict(t["verdict"]))
+    return (f"{label(t.controller)}: ", _verdict(t.verdict))
 
 
-def _ablations(fc: dict, sc: str) -> list:
-    abl = [a for a in fc.get("ablations", []) if a.get("scenario") == sc]
+def _ablations(fc: FairComparison, sc: str) -> list:
+    abl = [a for a in fc.ablations if a.scenario == sc]
     if not abl:
         return []
     rows = []
     for a in abl:
-        tests = {t.get("metric"): t for t in a.get("tests", [])}
-        for k, (m, s) in enumerate(a.get("metrics", {}).items()):
-            t = tests.get(m, {})
-            rows.append(((b(a["variant"]) if k == 0 else "",),
-                         (a.get("description", "") if k == 0 else "",), (m,),
-                         (num(s.get("median")),), _interval(s.get("interval"), s.get("coverage")),
-                         (_rate(s.get("blowup_rate")),), (num(t.get("p_value")),),
-                         (num(t.get("p_holm")),), (num(t.get("effect")),), _arm(t)))  # fmt: skip
+        tests = {t.metric: t for t in a.tests}
+        for k, (m, s) in enumerate(a.metrics.items()):
+            t = tests.get(m)
+            rows.append(((b(a.variant) if k == 0 else "",),
+                         (a.description if k == 0 else "",), (m,),
+                         (num(s.median),), _interval(s.interval, s.coverage),
+                         (_rate(s.blowup_rate),), (num(None if t is None else t.p_value),),
+                         (num(None if t is None else t.p_holm),),
+                         (num(None if t is None else t.effect),), _arm(t)))  # fmt: skip
     table = Table((("variant",), ("what changes",), ("metric",), ("median",), ("95 % interval",),
                    ("blow-up rate",), ("p",), ("p_holm",), ("effect r",),
                    ("verdict of the full law",)),
@@ -292,22 +285,22 @@ def _ablations(fc: dict, sc: str) -> list:
     return [Subsection(("Ablations",), (table,), collapsible="open")]
 
 
-def _it2(fc: dict, sc: str) -> list:
-    v = fc.get("it2_verdict", {}).get(sc)
-    if not v:
+def _it2(fc: FairComparison, sc: str) -> list:
+    v = fc.it2_verdict.get(sc)
+    if v is None:
         return []
-    return [Callout(rich(b("Does the IT2 part help?"), " ", b(v.get("verdict", "—")), ". ",
-                         v.get("detail", "")), "warn")]  # fmt: skip
+    return [Callout(rich(b("Does the IT2 part help?"), " ", b(v.verdict), ". ", v.detail),
+                    "warn")]  # fmt: skip
 
 
-def _leaders(fc: dict, sc: str) -> list:
-    ls = fc.get("leader_speed", {}).get(sc)
-    if not ls:
+def _leaders(fc: FairComparison, sc: str) -> list:
+    ls = fc.leader_speed.get(sc)
+    if ls is None:
         return []
-    a, z = ls.get("window") or (None, None)
+    a, z = ls.window
     return [Paragraph((f"Leaders over the measuring window [{num(a)}, {num(z)}] s: speed min "
-                       f"{num(ls.get('speed_min'))}, mean {num(ls.get('speed_mean'))} per s, "
-                       f"hull displacement {num(ls.get('displacement'))}.",))]  # fmt: skip
+                       f"{num(ls.speed_min)}, mean {num(ls.speed_mean)} per s, "
+                       f"hull displacement {num(ls.displacement)}.",))]  # fmt: skip
 
 
 def _claims(report, sc: str) -> list:
@@ -322,11 +315,11 @@ def _claims(report, sc: str) -> list:
 @SECTIONS.decorator("fair", display="Fair comparison")
 def fair(report) -> Section | None:
     """Tuned gains, held-out table, paired tests, ablations, IT2 verdict, distributions."""
-    fc = getattr(report, "fair_comparison", None)
+    fc: FairComparison | None = getattr(report, "fair_comparison", None)
     if fc is None:
         return None
     subs = []
-    for sc in fc.get("scenarios", []):
+    for sc in fc.scenarios:
         figs = tuple(f for sec, f in getattr(report, "figures", ()) if sec == SECTION_PREFIX + sc)
         blocks = [*_leaders(fc, sc), *_tuned(fc, sc), _table(fc, sc), _tests(fc, sc),
                   *_claims(report, sc), *_ablations(fc, sc), *_it2(fc, sc), *figs]  # fmt: skip
