@@ -8,6 +8,7 @@ import math
 import sys
 from pathlib import Path
 
+from fodesign.controller_names import COMPILED, PROPOSED
 from fodesign.errors import (
     EXIT_OK,
     BlowUpError,
@@ -70,7 +71,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     out = check_output_dir(Path(args.out) if args.out else Path("out") / scenario.name, "--out",
                            files=names)  # fmt: skip
     limit = None if args.max_memory is None else args.max_memory * 2**30
-    controller = _compiled_controllers(scenario) if args.controller == "c" else args.controller
+    controller = _compiled_controllers(scenario) if args.controller == COMPILED else args.controller
     if not args.no_faults and args.t_end is None:  # --t-end shorter than a fault: deliberate
         _warn_late_faults(scenario, t_end)
     if args.t_end is None:
@@ -217,7 +218,7 @@ def add_simulate(sub) -> None:
     r.add_argument("--engine", choices=list(ENGINES), default="auto",
                    help="where the solver's time loop runs: auto (default; C for --history soe "
                    "on a CasADi loop of at most 2048 states), python, or c")  # fmt: skip
-    r.add_argument("--controller", choices=[*CONTROLLERS.names(), "c"], default="symbolic",
+    r.add_argument("--controller", choices=[*CONTROLLERS.names(), COMPILED], default=PROPOSED,
                    help="a registered controller (" + ", ".join(
                        f"{e.id}: {e.display}" for e in CONTROLLERS.entries())
                    + ") or c: the proposed law compiled to C (codegen)")  # fmt: skip

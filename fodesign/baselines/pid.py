@@ -36,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 from fodesign.baselines.base import Baseline, bind_law, per_axis
+from fodesign.controller_names import PID
 from fodesign.options import integer, positive
 from fodesign.scenario.baselines import FILTER_TIME, KD, KI, KP, Gain
 
@@ -153,5 +154,5 @@ def pid_baseline(
     params["filter_time"] = float(filter_time)
     if integral_limit is not None:  # recorded only when on: the default record is unchanged
         params["integral_limit"] = _record(per_axis(integral_limit, n, "integral_limit"))
-    return Baseline(name="pid", law=law, state_labels=labels, initial=initial, parameters=params,
+    return Baseline(name=PID, law=law, state_labels=labels, initial=initial, parameters=params,
                     parametric=parametric, theta=theta)  # fmt: skip

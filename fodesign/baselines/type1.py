@@ -45,6 +45,7 @@ import casadi as ca
 import numpy as np
 
 from fodesign.baselines.base import Baseline, bind_law, per_axis
+from fodesign.controller_names import TYPE1
 from fodesign.options import integer, positive
 from fodesign.scenario.baselines import FILTER_TIME, KD, KP, U_MAX, Gain
 
@@ -193,7 +194,7 @@ def type1_baseline(
     def initial(e0: np.ndarray) -> np.ndarray:
         return np.asarray(e0, dtype=float).copy()
 
-    return Baseline(name="type1", law=law, state_labels=tuple(f"filt{k + 1}" for k in range(n)),
+    return Baseline(name=TYPE1, law=law, state_labels=tuple(f"filt{k + 1}" for k in range(n)),
                     initial=initial,
                     parameters={"e_scale": _record(es), "de_scale": _record(ds),
                                 "u_max": _record(um),

@@ -73,6 +73,7 @@ from fodesign.compare.tune_files import (
     tuned_record,
     write_tune_files,
 )
+from fodesign.controller_names import PROPOSED
 from fodesign.metrics import TRANSIENT
 from fodesign.tune import (
     OBJECTIVE,
@@ -136,7 +137,7 @@ def _nominal_run(data: dict, gains: dict, camp, seed: int, horizon: float, step:
 
     case = case_at(camp, seed)
     sc = scenario_from_data(apply(_apply(data, gains), case.assignments))
-    return simulate(sc, controller="symbolic", faults=True, t_end=horizon, step=step)
+    return simulate(sc, controller=PROPOSED, faults=True, t_end=horizon, step=step)
 
 
 class _Progress:
@@ -240,8 +241,8 @@ def _scenario_submit(scenario: str, prep: dict, opts: FairOptions, tuning: list[
                               data=data)  # fmt: skip
         pending[ctrl] = submit_variants(camp, [results[ctrl].variant], cases=evaluation,
                                         client=client)  # fmt: skip
-    gains = results["symbolic"].variant
-    camp = draws_campaign(scenario, controller="symbolic", t_end=opts.horizon, step=opts.step,
+    gains = results[PROPOSED].variant
+    camp = draws_campaign(scenario, controller=PROPOSED, t_end=opts.horizon, step=opts.step,
                           data=data)  # fmt: skip
     nominal = _nominal_run(data, gains, camp, tuning[0], opts.horizon, opts.step)
     frozen = adaptive_final(nominal) if nominal.blowup is None else {}
@@ -270,7 +271,7 @@ def _scenario_collect(sub: dict, opts: FairOptions, evaluation: list[int],
              f"of {name}", force=True)  # fmt: skip
     df = pending["ablations"].result(progress=bar.cases(f"fair comparison: ablations on {name}"))
     bar.done = bar.base + len(variants) * len(evaluation)
-    abl = {"full": rows["symbolic"]}
+    abl = {"full": rows[PROPOSED]}
     for k, variant in enumerate(variants):
         abl[variant] = df[df["variant"] == k].to_dict("records")
     speed = (leader_speed(nominal.t, nominal.leaders, (min(TRANSIENT, opts.horizon / 2),

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from fodesign.controller_names import BASELINES, PROPOSED
 from fodesign.options import integer
 from fodesign.tune import (
     EVALUATION_OFFSET,
@@ -24,13 +25,13 @@ __all__ = [
 ]  # fmt: skip
 
 #: Controllers compared (registry ids); the first is the method under test.
-COMPARED = ("symbolic", "pid", "type1")
+COMPARED = (PROPOSED, *BASELINES)
 
 
 def compared() -> tuple[str, ...]:
     """The proposed controller first, then every other tunable controller
     (:data:`fodesign.tune.TUNABLES`, read now: a baseline registered later takes part)."""
-    return ("symbolic", *(c for c in TUNABLES.names() if c != "symbolic"))
+    return (PROPOSED, *(c for c in TUNABLES.names() if c != PROPOSED))
 
 
 #: Metrics compared, all lower-is-better: Table 3's RMSE (after the transient, so the random

@@ -4,10 +4,9 @@
 the leaders' chaos test, timing, claims, figures -- and returns a :class:`Report`;
 :func:`write_report` renders it (one document model, :mod:`fodesign.report.sections`, two thin
 renderers) into ``report.html``, ``report.md``, ``metrics.json`` and ``figures/*.png|svg``.
-Which scenarios are reported together comes from the scenario's data
-(:mod:`fodesign.report.relations`): the built-in ``paper`` names ``repaired`` as its companion,
-because the faithful one blows up (t ~ 0.33 s), so every scenario-dependent claim is measured
-on both.
+Which scenarios are reported together comes from the scenario's data (:mod:`fodesign.report.
+relations`): the built-in ``paper`` names ``repaired`` as its companion (the faithful one blows
+up at t ~ 0.33 s), so every scenario-dependent claim is measured on both.
 """
 
 from __future__ import annotations
@@ -22,6 +21,7 @@ from pathlib import Path
 
 from fodesign.check import CheckResult
 from fodesign.compare.result import FairComparison
+from fodesign.controller_names import PROPOSED
 from fodesign.document import Figure
 from fodesign.errors import ScenarioError, echo
 from fodesign.options import positive_options
@@ -182,7 +182,7 @@ def _runs_and_leaders(subject, scenarios, horizon, checks: dict, cfg, *, workers
         xi = checks[spec.scenario.name].part.analysis.hull_weights
         tasks.append(Task(f"simulate {k}/{len(runs)}: {spec.key}, {spec.t_end:g} s", execute,
                           (spec,), {"progress": bar, "hull_weights": xi},
-                          rank=0 if spec.controller == "symbolic" else 2))  # fmt: skip
+                          rank=0 if spec.controller == PROPOSED else 2))  # fmt: skip
     n_runs = len(tasks)
     if sweep_base is not None and cfg["sweep_engine"] == "c" and workers > 1:
         from fodesign.report.timing import prepare_size
@@ -277,7 +277,7 @@ def _step_time(scenarios, runs: dict) -> dict:
     """Solver seconds per step of each scenario's proposed run with faults (completed only)."""
     out = {}
     for sc in scenarios:
-        r = runs.get((sc.name, "symbolic", True))
+        r = runs.get((sc.name, PROPOSED, True))
         if r is not None and r.record["completed"]:  # a short blown-up run is all warm-up
             steps = r.traj.t[-1] / r.record["step"]
             out[sc.name] = r.record["wall_time"] / max(steps, 1.0)
@@ -462,7 +462,7 @@ def framing(report: Report) -> dict:
     if not paper_example and not changes:
         changes = ["not derived from paper: a different problem"]
     run = next((r for r in report.runs if r.spec.scenario is subj and not r.spec.bias
-                and r.spec.controller == "symbolic" and r.spec.faults), None)  # fmt: skip
+                and r.spec.controller == PROPOSED and r.spec.faults), None)  # fmt: skip
     lm = None if run is None or run.metrics is None else run.metrics.leader_motion
     return {"paper_example": paper_example, "changes": changes,
             "static_hull": None if lm is None else bool(lm.displacement < BAND),

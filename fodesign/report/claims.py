@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 from fodesign.check import CheckResult
 from fodesign.compare.result import FairComparison
+from fodesign.controller_names import BASELINES, PROPOSED
 from fodesign.report import evaluators as ev
 from fodesign.report import evaluators_fair as ef
 from fodesign.report import evaluators_runs as er
@@ -239,7 +240,7 @@ def _performance_specs() -> list[ClaimSpec]:
         if metric == "rmse":  # read on two windows: the whole record depends on the start
             rule, how = "at most x1.1, whole record and after 5 s", er.rmse_claim(faults, value)
         else:
-            rule, how = "at most x1.1 (whole record)", ev.perf("symbolic", faults, metric, value,
+            rule, how = "at most x1.1 (whole record)", ev.perf(PROPOSED, faults, metric, value,
                                                                 ev.HOW[metric])  # fmt: skip
         out.append(ClaimSpec(cid, section, f"{text} {value:g}{unit and ' ' + unit}", value, unit,
                              rule, how))  # fmt: skip
@@ -250,7 +251,7 @@ def _performance_specs() -> list[ClaimSpec]:
         out.append(ClaimSpec(cid, "5.2", f"settling time {what} {v:g} s", v, "s", _BAND_RULE,
                              er.band_claim(faults, "settling_band_sensitivity", v,
                                            "last exit of max_i dist from the band")))  # fmt: skip
-    r = paper.TABLE3["symbolic"]["rejection_onset"]
+    r = paper.TABLE3[PROPOSED]["rejection_onset"]
     out += [
         ClaimSpec("rejection_time", "abstract, Table 3", f"disturbance rejection within {r:g} s",
                   r, "s", _BAND_RULE + "; not checkable where tuned on", er.rejection_time),
@@ -275,7 +276,7 @@ def _performance_specs() -> list[ClaimSpec]:
                   "faults raise RMSE, settling time and overshoot", "3 of 3 increase", "",
                   "all three increase (whole record)", er.degradation),
     ]  # fmt: skip
-    for ctrl in ("pid", "type1"):
+    for ctrl in BASELINES:
         label = paper.ROW_LABELS[ctrl]
         for metric, what, unit, short in _BASELINE_METRICS:
             value = paper.TABLE3[ctrl][metric]

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fodesign.controller_names import BASELINES, PROPOSED
 from fodesign.metrics import fault_window
 from fodesign.report import paper
 from fodesign.scenario.model import Scenario
@@ -301,14 +302,14 @@ def _fmt_metrics(m: dict) -> dict:
 
 def outperforms(sc: Scenario, inp: ClaimInputs) -> Outcome:
     """The proposed method beats both baselines of Table 3 on every metric."""
-    prop = _run(inp, sc.name, "symbolic", True)
+    prop = _run(inp, sc.name, PROPOSED, True)
     if prop is None:
         return Outcome(None, "not checkable", "not simulated")
     if not prop["completed"]:
         return Outcome(_blowup_text(prop), "not reproduced", "the proposed run blows up")
     keys = ("rmse", "settling_time", "overshoot_percent", "rejection_onset")
     parts, ok = [], True
-    for ctrl in ("pid", "type1"):  # the paper's two baselines
+    for ctrl in BASELINES:  # the paper's two baselines
         label = paper.ROW_LABELS[ctrl]
         rec = _run(inp, sc.name, ctrl, True)
         if rec is None:

@@ -33,6 +33,7 @@ import numpy as np
 
 from fodesign.compare.fair import TABLE3_METRICS
 from fodesign.compare.result import ComparisonTest, FairComparison
+from fodesign.controller_names import BASELINES, PROPOSED
 from fodesign.report import paper
 from fodesign.report.evaluators import Outcome, _f, at_most
 from fodesign.scenario.model import Scenario
@@ -40,8 +41,6 @@ from fodesign.scenario.model import Scenario
 if TYPE_CHECKING:  # pragma: no cover
     from fodesign.report.claims import ClaimInputs
 
-#: The paper's two baselines (canonical controller ids), in Table 3 order.
-BASELINES = ("pid", "type1")
 #: The verdict of "outperforms" where a test finds no significant difference: a tie does not
 #: beat the baseline, but it does not contradict the claim either (our runs do not show it).
 TIE_VERDICT = "not reproduced"
@@ -90,7 +89,7 @@ def unconverged(fc: FairComparison, scenario: str, controllers) -> Outcome | Non
     if not bad:
         return None
     why = "; ".join(
-        f"{'proposed' if c == 'symbolic' else paper.ROW_LABELS.get(c, c)}: "
+        f"{'proposed' if c == PROPOSED else paper.ROW_LABELS.get(c, c)}: "
         f"{'provisional file, ' if t.provenance is not None and t.provenance.provisional else ''}"
         f"stopped by {t.stop_reason} after {t.simulations} simulations"
         for c, t in bad
@@ -101,10 +100,10 @@ def unconverged(fc: FairComparison, scenario: str, controllers) -> Outcome | Non
 
 def fair_outperforms(sc: Scenario, inp: ClaimInputs, fc: FairComparison) -> Outcome:
     """``outperforms_baselines`` from the paired tests of the fair comparison on ``sc``."""
-    stop = unconverged(fc, sc.name, ("symbolic", *BASELINES))
+    stop = unconverged(fc, sc.name, (PROPOSED, *BASELINES))
     if stop is not None:
         return stop
-    tests = [t for t in fc.tests if t.scenario == sc.name and t.controller == "symbolic"
+    tests = [t for t in fc.tests if t.scenario == sc.name and t.controller == PROPOSED
              and t.metric in TABLE3_METRICS]  # fmt: skip
     parts, counts, verdicts = [], [], set()
     for ctrl in BASELINES:

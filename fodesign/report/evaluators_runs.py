@@ -15,6 +15,7 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from fodesign.controller_names import PROPOSED
 from fodesign.metrics import BANDS, TAIL
 from fodesign.report import paper
 from fodesign.report.evaluators import Outcome, _blowup_text, _f, at_most, hull_note
@@ -47,7 +48,7 @@ def _sens(values: dict, unit: str = " s") -> str:
 
 
 def _proposed(inp, sc: Scenario, faults: bool) -> tuple[dict | None, Outcome | None]:
-    rec = inp.runs.get((sc.name, "symbolic", faults))
+    rec = inp.runs.get((sc.name, PROPOSED, faults))
     if rec is None:
         return None, Outcome(None, "not checkable", "not simulated")
     if not rec["completed"]:
@@ -85,12 +86,12 @@ def band_claim(faults: bool, metric: str, claimed: float, what: str):
 
 def recovery_claim(claim: str, *, bias: bool):
     """Back in band after the fault onset within the abstract's 0.8 s, at every band."""
-    claimed = paper.TABLE3["symbolic"]["rejection_onset"]
+    claimed = paper.TABLE3[PROPOSED]["rejection_onset"]
 
     def evaluate(sc: Scenario, inp: ClaimInputs) -> Outcome:
         if not bias and (t := _tuned(sc, claim)) is not None:
             return t
-        rec = inp.bias_runs.get(sc.name) if bias else inp.runs.get((sc.name, "symbolic", True))
+        rec = inp.bias_runs.get(sc.name) if bias else inp.runs.get((sc.name, PROPOSED, True))
         if rec is None:
             return Outcome(None, "not checkable", "not simulated (no fault schedule)")
         if not rec["completed"]:

@@ -10,6 +10,7 @@ import numpy as np
 
 import lmi
 from fodesign.check.result import ACTUATOR_LIMIT
+from fodesign.controller_names import PROPOSED
 from fodesign.report import paper
 from fodesign.report.evaluators import Outcome, _f
 from fodesign.scenario.model import Scenario
@@ -93,7 +94,7 @@ def ideal_gains(sc: Scenario, inp: ClaimInputs) -> Outcome:
         return Outcome(None, "not checkable", "(18) not computable (Assumption 1 fails or an "
                        "unbounded delay rate)")  # fmt: skip
     box_beta = max(f.conditions.beta for f in fol)
-    rec = inp.runs.get((sc.name, "symbolic", True))
+    rec = inp.runs.get((sc.name, PROPOSED, True))
     ev = f"(18) with the certified ρ on the state box: max_i β_i = {_f(box_beta)}"
     if rec is None or not rec["completed"]:
         return Outcome(box_beta, "not reproduced" if box_beta > ACTUATOR_LIMIT else "holds",

@@ -7,6 +7,8 @@ the paper's values, not results of this toolkit.
 
 from __future__ import annotations
 
+from fodesign.controller_names import PID, PROPOSED, TYPE1
+
 #: P solving P Omega1 + Omega1^T P = I, section 5.1 (4 decimals printed).
 P = (
     (0.4367, 0.3734, 0.2465, 0.1811, 0.1042),
@@ -25,17 +27,17 @@ STATE_BOX = (-65.0, 65.0)
 
 #: The paper's row label of each compared controller (Table 3), by canonical controller id
 #: (``simulate(controller=...)``). Claims quote the paper's rows by these labels.
-ROW_LABELS = {"symbolic": "proposed", "pid": "PID", "type1": "type-1 fuzzy"}
+ROW_LABELS = {PROPOSED: "proposed", PID: "PID", TYPE1: "type-1 fuzzy"}
 
 #: Table 3 by canonical controller id: RMSE, settling time (s), overshoot (%),
 #: disturbance-rejection time (s).
 TABLE3 = {
-    "pid": {"rmse": 0.082, "settling_time": 2.3, "overshoot_percent": 10.5,
-            "rejection_onset": 2.0},
-    "type1": {"rmse": 0.065, "settling_time": 1.9, "overshoot_percent": 7.8,
-              "rejection_onset": 1.7},
-    "symbolic": {"rmse": 0.028, "settling_time": 1.2, "overshoot_percent": 2.1,
-                 "rejection_onset": 0.8},
+    PID: {"rmse": 0.082, "settling_time": 2.3, "overshoot_percent": 10.5,
+          "rejection_onset": 2.0},
+    TYPE1: {"rmse": 0.065, "settling_time": 1.9, "overshoot_percent": 7.8,
+            "rejection_onset": 1.7},
+    PROPOSED: {"rmse": 0.028, "settling_time": 1.2, "overshoot_percent": 2.1,
+               "rejection_onset": 0.8},
 }  # fmt: skip
 
 #: Section 5.2, last paragraph: fault-free vs faults + delays + nonlinearities (Fig. 15).

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from fodesign.controller_names import PROPOSED
 from fodesign.metrics import RunMetrics, trajectory_metrics
 from fodesign.scenario.model import Scenario
 from fodesign.simulation import CONTROLLERS, simulate
@@ -71,7 +72,7 @@ def plan_runs(scenarios: list[Scenario], *, t_end: float | None = None) -> list[
             for faults in (True, False):
                 runs.append(RunSpec(scenario=sc, controller=ctrl, faults=faults, t_end=horizon))
         if any(f.faults for f in sc.followers):
-            runs.append(RunSpec(scenario=bias_scenario(sc), controller="symbolic", faults=True,
+            runs.append(RunSpec(scenario=bias_scenario(sc), controller=PROPOSED, faults=True,
                                 t_end=horizon, bias=True))  # fmt: skip
     return runs
 

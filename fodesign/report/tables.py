@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from fodesign import metrics as _metrics
+from fodesign.controller_names import PROPOSED
 from fodesign.metrics import BAND, TRANSIENT
 from fodesign.report import paper
 
@@ -30,7 +31,7 @@ def _paper_row(controller: str, faults: bool) -> dict | None:
     if controller not in paper.TABLE3:
         return None
     row = dict(paper.TABLE3[controller])
-    if controller == "symbolic" and faults:
+    if controller == PROPOSED and faults:
         row.update(paper.FAULTY)
     return row
 

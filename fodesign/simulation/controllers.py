@@ -29,6 +29,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
+from fodesign.controller_names import COMPILED, PID, PROPOSED, TYPE1
 from fodesign.errors import ScenarioError
 from fodesign.registry import Registry
 
@@ -90,19 +91,19 @@ def _type1(scenario: Scenario):
 
 
 CONTROLLERS.register(
-    "symbolic",
+    PROPOSED,
     proposed_controller,
     display="proposed",
     doc="observers (6)-(7), law (9), adaptive laws (15)-(17)",
 )
 CONTROLLERS.register(
-    "pid",
+    PID,
     baseline_controller(_pid),
     display="PID",
     doc="classical PID of section 5.2 (K_p 0.8, K_i 0.5, K_d 0.2; scenario baselines.pid)",
 )
 CONTROLLERS.register(
-    "type1",
+    TYPE1,
     baseline_controller(_type1),
     display="type-1 fuzzy",
     doc="type-1 Mamdani fuzzy controller of section 5.2 (scenario baselines.type1)",
@@ -160,7 +161,7 @@ def resolve_controller(controller: object, scenario: Scenario) -> tuple[str, Any
 
     q = scenario.n_followers
     if isinstance(controller, str):
-        if controller == "c" and controller not in CONTROLLERS:
+        if controller == COMPILED and controller not in CONTROLLERS:
             raise ScenarioError("controller", (
                 f"expected one of {CONTROLLERS.names()}, got 'c': compiled controllers are "
                 "built by the caller (codegen.compile_controller for each follower) and passed "

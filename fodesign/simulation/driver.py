@@ -34,6 +34,7 @@ import numpy as np
 import sympy as sp
 from threadpoolctl import ThreadpoolController
 
+from fodesign.controller_names import PROPOSED
 from fodesign.errors import ScenarioError
 from fodesign.fde import (
     ENGINES,
@@ -76,7 +77,7 @@ _REFERENCE_T_END, _REFERENCE_STEP = 50.0, 1e-3
 def simulate(
     scenario: Scenario,
     *,
-    controller: str | Sequence[Callable] | Any = "symbolic",
+    controller: str | Sequence[Callable] | Any = PROPOSED,
     faults: bool = True,
     t_end: float | None = None,
     step: float | None = None,

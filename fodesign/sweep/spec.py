@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from fodesign.controller_names import PROPOSED
 from fodesign.errors import ScenarioError, echo
 from fodesign.options import integer, name, positive, soe_tol_value
 from fodesign.scenario.load import parse_yaml, scenario_from_data, scenario_text
@@ -376,7 +377,7 @@ def campaign_from_data(data: object, *, where: Path | None = None) -> Campaign:
     method = d.get("method", sc.simulation.method)
     if method not in method_names():
         raise ScenarioError("method", f"expected one of {method_names()}, got {echo(method)}")
-    controller = d.get("controller", "symbolic")
+    controller = d.get("controller", PROPOSED)
     if controller not in controller_names():
         raise ScenarioError("controller", f"expected one of {controller_names()}, got "
                                           f"{echo(controller)}")  # fmt: skip

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from fodesign.controller_names import PROPOSED
 from fodesign.errors import ScenarioError, echo
 from fodesign.options import integer, positive
 
@@ -44,7 +45,7 @@ OBJECTIVE = (
 
 
 # ----------------------------------------------------------------------------- the draws
-def draws_campaign(scenario: str, *, controller: str = "symbolic", t_end: float = HORIZON,
+def draws_campaign(scenario: str, *, controller: str = PROPOSED, t_end: float = HORIZON,
                    step: float = STEP, data: dict | None = None):  # fmt: skip
     """The campaign whose draws are the tuning and evaluation seeds (module docstring).
 

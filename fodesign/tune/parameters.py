@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fodesign.controller_names import PID, PROPOSED, TYPE1
 from fodesign.errors import ScenarioError, echo
 from fodesign.registry import Registry
 
@@ -85,12 +86,12 @@ def _type1(n: int) -> tuple[Parameter, ...]:
 TUNABLES: Registry[Callable[[int], tuple[Parameter, ...]]] = Registry(
     "tunable controller", "--controller"
 )
-TUNABLES.register("symbolic", _proposed, display="proposed",
+TUNABLES.register(PROPOSED, _proposed, display="proposed",
                   doc="gamma3-4, gamma5-6, gamma7-8 of (15) and sign_k")  # fmt: skip
-TUNABLES.register("pid", _pid, display="PID", doc="per-axis K_p, K_i, K_d shared by followers")
-TUNABLES.register("type1", _type1, display="type-1 fuzzy", doc="input, rate, output scaling")
+TUNABLES.register(PID, _pid, display="PID", doc="per-axis K_p, K_i, K_d shared by followers")
+TUNABLES.register(TYPE1, _type1, display="type-1 fuzzy", doc="input, rate, output scaling")
 #: What the CLI accepts for ``--controller`` besides the ids.
-ALIASES = {"proposed": "symbolic"}
+ALIASES = {"proposed": PROPOSED}
 
 
 def controller_id(name: object) -> str:

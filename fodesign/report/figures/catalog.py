@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+from fodesign.controller_names import PROPOSED
 from fodesign.document import Figure
 from fodesign.report.figures import helpers as hp
 from fodesign.report.figures import runs as fg
@@ -45,8 +46,8 @@ def _run_figures(sc, results, rows) -> list[Figure | None]:
     from fodesign.report.tables import TABLE3_COLUMNS
 
     mine = [r for r in results if r.spec.scenario is sc]
-    rf = next((r for r in mine if r.spec.controller == "symbolic" and r.spec.faults), None)
-    rn = next((r for r in mine if r.spec.controller == "symbolic" and not r.spec.faults), None)
+    rf = next((r for r in mine if r.spec.controller == PROPOSED and r.spec.faults), None)
+    rn = next((r for r in mine if r.spec.controller == PROPOSED and not r.spec.faults), None)
     n = sc.name
     if rf is None or rn is None:
         return []

@@ -17,9 +17,10 @@ import numpy as np
 from matplotlib.figure import Figure as MplFigure
 
 from fodesign.compare.result import FairComparison, TunedArm
+from fodesign.controller_names import BASELINES, PROPOSED
 from fodesign.document import Figure
 from fodesign.report import paper
-from fodesign.report.evaluators_fair import BASELINES, as_float
+from fodesign.report.evaluators_fair import as_float
 from fodesign.report.figures import helpers as fg
 
 #: Section key of a scenario's fair-comparison figures in ``Report.figures``.
@@ -32,7 +33,7 @@ CAPTION = ("Per-seed values of each metric on the held-out evaluation seeds (low
 
 def label(name: str) -> str:
     """A controller's row label (tuned baselines marked) or an ablation variant's name."""
-    if name == "symbolic":
+    if name == PROPOSED:
         return "proposed"
     if name in BASELINES:
         return f"{paper.ROW_LABELS[name]} (tuned)"
@@ -40,7 +41,7 @@ def label(name: str) -> str:
 
 
 def _order(samples: Mapping) -> list[str]:
-    first = [c for c in ("symbolic", *BASELINES) if c in samples]
+    first = [c for c in (PROPOSED, *BASELINES) if c in samples]
     return first + [k for k in samples if k not in first]
 
 
@@ -76,7 +77,7 @@ def _panel(ax, samples: dict, names: list[str], metric: str) -> None:
                             xytext=(0, 5), ha="center", fontsize=7, color=color)  # fmt: skip
     if any(blown) or any(never):
         ax.set_ylim(top=mark * 1.8 if log else mark + 0.12 * max(top - bottom, abs(top), 1e-12))
-    split = sum(n in ("symbolic", *BASELINES) for n in names)
+    split = sum(n in (PROPOSED, *BASELINES) for n in names)
     if 0 < split < len(names):  # controllers | ablation variants
         ax.axvline(split + 0.5, color="0.6", lw=0.8, ls="--")
     ax.set_xticks(pos, [label(n) for n in names], rotation=40, ha="right", fontsize=7)

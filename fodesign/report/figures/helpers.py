@@ -14,11 +14,13 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from fodesign.controller_names import PID, PROPOSED, TYPE1
+
 #: Plots keep at most this many samples per line (evenly strided), so SVGs stay small.
 MAX_POINTS = 4000
 
 #: One colour per controller of the comparison (canonical ids), and for the paper's values.
-CONTROLLER_COLORS = {"symbolic": "tab:blue", "pid": "tab:orange", "type1": "tab:green",
+CONTROLLER_COLORS = {PROPOSED: "tab:blue", PID: "tab:orange", TYPE1: "tab:green",
                      "paper": "0.55"}  # fmt: skip
 
 

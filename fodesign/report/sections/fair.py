@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from fodesign.compare import stats
 from fodesign.compare.fair import GATE_ASIDE
 from fodesign.compare.result import ComparisonTest, FairComparison, TableRow, TunedArm
+from fodesign.controller_names import BASELINES, PROPOSED
 from fodesign.document import (
     Callout,
     Paragraph,
@@ -31,7 +32,7 @@ from fodesign.report.figures.fair import SECTION_PREFIX, label
 from fodesign.report.fmt import num, seconds
 from fodesign.report.sections.registry import SECTIONS
 
-_ORDER = ("symbolic", "pid", "type1")
+_ORDER = (PROPOSED, *BASELINES)
 
 
 def _verdict(v: str) -> Span | str:

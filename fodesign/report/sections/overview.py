@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from fodesign.controller_names import PROPOSED
 from fodesign.document import (
     BR,
     Callout,
@@ -68,7 +69,7 @@ def banner(report) -> Callout | None:
 def _callouts(report) -> list[Callout]:
     subj = report.subject.name
     blown = [r for r in report.runs if r.spec.scenario is report.subject
-             and r.spec.controller == "symbolic" and not r.record["completed"]]  # fmt: skip
+             and r.spec.controller == PROPOSED and not r.record["completed"]]  # fmt: skip
     out = []
     if blown:
         r = blown[0]

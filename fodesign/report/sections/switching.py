@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from fodesign.controller_names import PROPOSED
 from fodesign.document import (
     Bullets,
     Code,
@@ -98,7 +99,7 @@ def _common_blocks(sw) -> list:
 
 def _run_of(report, name: str):
     for r in report.runs:
-        if (r.spec.scenario.name == name and r.spec.controller == "symbolic"
+        if (r.spec.scenario.name == name and r.spec.controller == PROPOSED
                 and r.spec.faults and r.traj is not None):  # fmt: skip
             return r
     return None
