@@ -28,7 +28,6 @@ comparison" section renders it).
 from __future__ import annotations
 
 import copy
-import math
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -75,6 +74,7 @@ from fodesign.compare.tune_files import (
 )
 from fodesign.controller_names import PROPOSED
 from fodesign.metrics import TRANSIENT
+from fodesign.progress import PlannedProgress
 from fodesign.tune import (
     OBJECTIVE,
     OPTIMISER,
@@ -140,46 +140,9 @@ def _nominal_run(data: dict, gains: dict, camp, seed: int, horizon: float, step:
     return simulate(sc, controller=PROPOSED, faults=True, t_end=horizon, step=step)
 
 
-class _Progress:
-    """Progress through the whole comparison: simulations done of the planned upper bound
-    (every tuning at its max budget, every evaluation), with an ETA from the rate so far."""
-
-    def __init__(self, planned: int, say: Callable[[str], object], every: float = 10.0) -> None:
-        self.planned, self.done, self.say, self.every = max(int(planned), 1), 0, say, every
-        self.base = 0
-        self.t0 = time.perf_counter()
-        self.last = -math.inf
-
-    def eta(self) -> str:
-        el = time.perf_counter() - self.t0
-        if self.done == 0:
-            return "ETA —"
-        left = el / self.done * max(self.planned - self.done, 0)
-        return f"ETA <= {left / 60:.1f} min" if left >= 60 else f"ETA <= {left:.0f} s"
-
-    def line(self, head: str, *, force: bool = False) -> None:
-        now = time.perf_counter()
-        if force or now - self.last >= self.every:
-            self.last = now
-            self.say(f"{head}; {self.done}/{self.planned} simulations, {self.eta()}")
-
-    def add(self, n: int) -> None:
-        self.done += int(n)
-
-    def cases(self, head: str) -> Callable[[int, int, dict], None]:
-        """A campaign progress callback (``done, total, counts``) feeding this bar."""
-        self.base = self.done
-
-        def report(done: int, total: int, counts: dict) -> None:
-            self.done = self.base + int(done)
-            self.line(f"{head}: {done}/{total} cases")
-
-        return report
-
-
 def _scenario_tune(scenario: str, opts: FairOptions, tuning: list[int],
                    evaluation: list[int], client, loaded: dict, out: Path | None,
-                   bar: _Progress, fixed: dict, optimiser_seed: int | None,
+                   bar: PlannedProgress, fixed: dict, optimiser_seed: int | None,
                    command: str) -> dict:  # fmt: skip
     """The scenario's campaign data and every controller's tuned gains: ``loaded``, or tuned
     here (each tuning waits for its own simulations; all of them run before any evaluation is
@@ -254,7 +217,7 @@ def _scenario_submit(scenario: str, prep: dict, opts: FairOptions, tuning: list[
 
 
 def _scenario_collect(sub: dict, opts: FairOptions, evaluation: list[int],
-                      bar: _Progress) -> dict:  # fmt: skip
+                      bar: PlannedProgress) -> dict:  # fmt: skip
     """Wait for what :func:`_scenario_submit` submitted: the rows of every arm."""
     from fodesign.metrics import leader_speed
 
@@ -349,7 +312,7 @@ def fair_comparison(
             if (sc, ctrl) not in loaded:
                 planned += fixed.get((Path(sc).stem, ctrl), (0, rule.max_budget))[1]
         planned += (len(compared()) + len(VARIANTS) - 1) * len(evaluation)
-    bar = _Progress(planned, say)
+    bar = PlannedProgress(planned, say)
     owned = False
     if client is None:
         client, owned = _client(scheduler, workers)

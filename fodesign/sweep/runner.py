@@ -10,7 +10,6 @@ on another worker. Rerunning on the same folder computes only the cases without 
 from __future__ import annotations
 
 import dataclasses
-import time
 import uuid
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -21,7 +20,7 @@ import yaml
 from fodesign.atomic import check_output_dir, is_user_input, write_json, write_text
 from fodesign.errors import OutputPathError, ScenarioError, echo
 from fodesign.options import integer, positive
-from fodesign.progress import ProgressPrinter
+from fodesign.progress import Eta, ProgressPrinter
 
 # the cluster's public names stay importable from here (as before the split to cluster.py)
 from fodesign.sweep.cluster import CONNECT_TIMEOUT as CONNECT_TIMEOUT
@@ -39,35 +38,33 @@ from fodesign.versions import PACKAGES, package_versions
 SWEEP_PACKAGES = (*PACKAGES, "dask", "distributed", "pyarrow", "pandas")
 
 
-def _bar(bar: str, done: int, total: int, counts: dict, t0: float) -> str:
-    elapsed = time.perf_counter() - t0
-    eta = elapsed / done * (total - done) if done else float("nan")
-    eta_s = "?" if eta != eta else f"{int(eta) // 60}:{int(eta) % 60:02d}"
-    return (f"{bar} {done}/{total} done, "
-            f"{counts['blowup']} blow-up, {counts['error']} error, ETA {eta_s}  ")  # fmt: skip
+def _bar(bar: str, eta: Eta, counts: dict) -> str:
+    return (f"{bar} {eta.done}/{eta.total} done, {counts['blowup']} blow-up, "
+            f"{counts['error']} error, ETA {eta.clock_text()}  ")  # fmt: skip
 
 
 class _Progress:
     """Cases done / failed / ETA on stderr (or a callback ``progress(done, total, counts)``),
-    drawn by the one printer (:class:`fodesign.progress.ProgressPrinter`)."""
+    counted by :class:`fodesign.progress.Eta` and drawn by the one printer
+    (:class:`fodesign.progress.ProgressPrinter`)."""
 
     def __init__(self, total: int, callback: Callable | bool | None) -> None:
-        self.total, self.done, self.t0 = total, 0, time.perf_counter()
+        self.eta = Eta(total)
         self.counts = {"ok": 0, "blowup": 0, "error": 0}
         self.callback = callback
         self.printer = ProgressPrinter(label="sweep")
 
     def update(self, row: dict) -> None:
-        self.done += 1
+        self.eta.done += 1
         self.counts[row["status"]] = self.counts.get(row["status"], 0) + 1
         if callable(self.callback):
-            self.callback(self.done, self.total, dict(self.counts))
+            self.callback(self.eta.done, self.eta.total, dict(self.counts))
         elif self.callback:
             self._draw()
 
     def _draw(self) -> None:
-        frac = self.done / self.total if self.total else 1.0
-        text = _bar(self.printer.bar(frac), self.done, self.total, self.counts, self.t0)
+        frac = self.eta.done / self.eta.total if self.eta.total else 1.0
+        text = _bar(self.printer.bar(frac), self.eta, self.counts)
         self.printer.show(frac, text, text.strip())
 
 
