@@ -182,7 +182,12 @@ def simulate(
 
     loop = routed_loop(build_loop, what, scenario, faults=faults, method=opt["method"],
                        step=opt["step"], t_end=opt["t_end"])  # fmt: skip
-    options = {"controller": name, **opt, "blowup_bound": sim.blowup_bound, **loop.options}
+    options = {
+        "controller": name,
+        **opt,
+        "blowup_bound": sim.blowup_bound,
+        **loop.record.as_options(),
+    }
     with _blas_controller().limit(limits=1, user_api="blas"):
         t0 = time.perf_counter()
         try:

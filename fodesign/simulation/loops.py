@@ -17,7 +17,7 @@ states and how to name a state. Three builders:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -36,7 +36,30 @@ from fodesign.simulation.flat import flat_controllers
 from fodesign.symbolic.emitted import emitted_size, rhs_emit
 from fodesign.symbolic.network import ADAPTIVE_VARIABLES, NetworkModel, formulation
 
-__all__ = ["Loop", "baseline_loop", "callable_loop", "symbolic_loop"]
+__all__ = ["Loop", "LoopRecord", "baseline_loop", "callable_loop", "symbolic_loop"]
+
+
+@dataclass(frozen=True)
+class LoopRecord:
+    """What a loop adds to its run's record (:class:`~fodesign.simulation.TrajectoryOptions`).
+
+    ``baseline`` and ``baseline_parameters``: a baseline's name and gains (None for the
+    proposed law); ``switching``: the record of a run over several topologies
+    (:mod:`fodesign.simulation.switching`); ``extra``: options of a loop made outside
+    fodesign, recorded in its order.
+    """
+
+    baseline: str | None = None
+    baseline_parameters: Mapping[str, Any] | None = None
+    switching: Mapping[str, Any] | None = None
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    def as_options(self) -> dict[str, Any]:
+        """The entries for the driver's options: the ones that apply, then ``extra``."""
+        out = {k: v for k, v in (("baseline", self.baseline),
+                                 ("baseline_parameters", self.baseline_parameters),
+                                 ("switching", self.switching)) if v is not None}  # fmt: skip
+        return out | dict(self.extra)
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,7 +69,7 @@ class Loop:
     ``controls(t (T,), Y (T, dim)) -> (T, Q, n)``; ``locate(index) -> (agent, variable,
     name)``; ``state_names`` the controller-state columns of a baseline (empty for the proposed
     loop, whose layout is the network's); ``model`` the network model when it was built;
-    ``options`` extra entries for the trajectory's record (a baseline's name and gains).
+    ``record`` what the loop adds to the trajectory's record (:class:`LoopRecord`).
     """
 
     f: Callable
@@ -61,7 +84,7 @@ class Loop:
     locate: Callable[[int], tuple[str, str, str]]
     state_names: tuple[str, ...] = ()
     model: NetworkModel | None = None
-    options: dict[str, Any] = field(default_factory=dict)
+    record: LoopRecord = field(default_factory=LoopRecord)
     #: ``() -> (casadi Function (t, y, p) -> u, p, Q, n)`` of ``controls``, for a compiled
     #: evaluation on the saved rows of a compiled run (None: ``controls`` only).
     controls_function: Callable[[], tuple] | None = None
@@ -260,7 +283,7 @@ def baseline_loop(scenario: Scenario, baseline, faults: bool, method: str) -> Lo
     return Loop(f=f, jac=jac, delay=delay, window=window, g=g, alpha=bm.alpha, y0=bm.y0,
                 n_physical=bm.layout.n_physical, controls=controls, locate=bm.locate,
                 state_names=bm.state_names,
-                options={"baseline": baseline.name,
-                         "baseline_parameters": dict(baseline.parameters)},
+                record=LoopRecord(baseline=baseline.name,
+                                  baseline_parameters=dict(baseline.parameters)),
                 controls_function=lambda: (bm.formulation.controls, bm.p,
                                            bm.layout.n_followers, bm.layout.n_state))  # fmt: skip

@@ -187,6 +187,5 @@ def _switching_loop(loops: list[Loop], scenario: Scenario, sw: SwitchingSpec, st
     record = {"modes": names, "dwell": per * step, "dwell_requested": sw.dwell,
               "dwell_steps": per, "sequence": sw.sequence, "seed": sw.seed,
               "first_modes": [names[k] for k in seq[:RECORDED_INTERVALS]]}  # fmt: skip
-    return replace(
-        first, f=f, jac=jac, controls=controls, options={**first.options, "switching": record}
-    )
+    return replace(first, f=f, jac=jac, controls=controls,
+                   record=replace(first.record, switching=record))  # fmt: skip
