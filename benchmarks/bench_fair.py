@@ -64,20 +64,19 @@ def _run(path: str, scenarios: list[str], tmp: Path) -> tuple[float, dict]:
         return time.perf_counter() - t0, fc
 
 
-def _verdicts(fc: dict) -> dict:
-    out = {(t["scenario"], t["against"], t["metric"]): t.get("verdict") for t in fc["tests"]}
-    for a in fc["ablations"]:
-        out.update(
-            {(t["scenario"], t["against"], t["metric"]): t.get("verdict") for t in a["tests"]}
-        )
-    return out
+def _tests(fc) -> list:
+    """Every test of a :class:`fodesign.compare.fair.FairComparison`, ablations included."""
+    return [*fc.tests, *(t for a in fc.ablations for t in a.tests)]
 
 
-def _p_values(fc: dict) -> dict:
-    out = {(t["scenario"], t["against"], t["metric"]): t["p_value"] for t in fc["tests"]}
-    for a in fc["ablations"]:
-        out.update({(t["scenario"], t["against"], t["metric"]): t["p_value"] for t in a["tests"]})
-    return out
+def _p_values(fc) -> dict:
+    """``{(scenario, against, metric): p}``."""
+    return {(t.scenario, t.against, t.metric): t.p_value for t in _tests(fc)}
+
+
+def _verdicts(fc) -> dict:
+    """``{(scenario, against, metric): Holm-adjusted verdict}``."""
+    return {(t.scenario, t.against, t.metric): t.verdict for t in _tests(fc)}
 
 
 def main() -> None:
@@ -94,7 +93,7 @@ def main() -> None:
         for p in paths:
             walls[p], fc = _run(p, scenarios, Path(tmp))
             pvals[p], verdicts[p] = _p_values(fc), _verdicts(fc)
-            it2[p] = {k: v.get("verdict") for k, v in fc.get("it2_verdict", {}).items()}
+            it2[p] = {k: v.verdict for k, v in fc.it2_verdict.items()}
             print(f"{p:>10}: {walls[p]:7.1f} s  (fair comparison of {', '.join(scenarios)} "
                   f"with the shipped tune files)", flush=True)  # fmt: skip
     ref = paths[0]

@@ -4,10 +4,9 @@
 the leaders' chaos test, timing, claims, figures -- and returns a :class:`Report`;
 :func:`write_report` renders it (one document model, :mod:`fodesign.report.sections`, two thin
 renderers) into ``report.html``, ``report.md``, ``metrics.json`` and ``figures/*.png|svg``.
-Which scenarios are reported together comes from the scenario's data
-(:mod:`fodesign.report.relations`): the built-in ``paper`` names ``repaired`` as its companion,
-because the faithful one blows up (t ~ 0.33 s), so every scenario-dependent claim is measured
-on both.
+Which scenarios are reported together comes from the scenario's data (:mod:`fodesign.report.
+relations`): the built-in ``paper`` names ``repaired`` as its companion (the faithful one blows
+up at t ~ 0.33 s), so every scenario-dependent claim is measured on both.
 """
 
 from __future__ import annotations
@@ -21,6 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fodesign.check import CheckResult
+from fodesign.compare.result import FairComparison
+from fodesign.controller_names import PROPOSED
 from fodesign.document import Figure
 from fodesign.errors import ScenarioError, echo
 from fodesign.options import positive_options
@@ -70,7 +71,7 @@ class Report:
     figures: tuple[FigureItem, ...]
     quick: bool
     reproducibility: dict = field(default_factory=dict)  # command, versions, machine, times
-    fair_comparison: dict | None = None  # issue 13's held-out comparison (sections/fair.py)
+    fair_comparison: FairComparison | None = None  # issue 13, held out (sections/fair.py)
 
     @property
     def scenarios(self) -> tuple[Scenario, ...]:
@@ -181,7 +182,7 @@ def _runs_and_leaders(subject, scenarios, horizon, checks: dict, cfg, *, workers
         xi = checks[spec.scenario.name].part.analysis.hull_weights
         tasks.append(Task(f"simulate {k}/{len(runs)}: {spec.key}, {spec.t_end:g} s", execute,
                           (spec,), {"progress": bar, "hull_weights": xi},
-                          rank=0 if spec.controller == "symbolic" else 2))  # fmt: skip
+                          rank=0 if spec.controller == PROPOSED else 2))  # fmt: skip
     n_runs = len(tasks)
     if sweep_base is not None and cfg["sweep_engine"] == "c" and workers > 1:
         from fodesign.report.timing import prepare_size
@@ -276,7 +277,7 @@ def _step_time(scenarios, runs: dict) -> dict:
     """Solver seconds per step of each scenario's proposed run with faults (completed only)."""
     out = {}
     for sc in scenarios:
-        r = runs.get((sc.name, "symbolic", True))
+        r = runs.get((sc.name, PROPOSED, True))
         if r is not None and r.record["completed"]:  # a short blown-up run is all warm-up
             steps = r.traj.t[-1] / r.record["step"]
             out[sc.name] = r.record["wall_time"] / max(steps, 1.0)
@@ -308,7 +309,7 @@ def build_report(
     scaling_horizon: float | None = None,
     command: str | None = None,
     progress: bool = True,
-    fair_comparison: dict | None = None,
+    fair_comparison: FairComparison | None = None,
     command_started: float | None = None,
     workers: int | None = None,
 ) -> Report:
@@ -330,10 +331,9 @@ def build_report(
         The command line recorded in the reproducibility block.
     progress : bool
         Stage messages and progress bars on stderr.
-    fair_comparison : dict, optional
-        The ``fair_comparison`` dict of :mod:`fodesign.compare.fair` (issue 13): rendered in the
-        "Fair comparison" section with its figures, written to ``metrics.json``, and the Table 3
-        claims of the scenarios it covers are judged from it.
+    fair_comparison : FairComparison, optional
+        Of :func:`fodesign.compare.fair.fair_comparison` (issue 13): its section and figures,
+        metrics.json's ``fair_comparison``, and the Table 3 claims of the scenarios it covers.
     command_started : float, optional
         ``time.perf_counter()`` when the command started: the recorded wall time is then the
         whole command's (the fair comparison included), not only this function's (issue 21).
@@ -438,7 +438,7 @@ def _with_metrics(report: Report, *, repro: dict, horizon: float | None) -> Repo
         },
     }  # fmt: skip
     if report.fair_comparison is not None:
-        metrics["fair_comparison"] = report.fair_comparison
+        metrics["fair_comparison"] = report.fair_comparison.to_json()
     metrics = clean(metrics)
     return replace(report, metrics=metrics, reproducibility=metrics["reproducibility"])
 
@@ -462,7 +462,7 @@ def framing(report: Report) -> dict:
     if not paper_example and not changes:
         changes = ["not derived from paper: a different problem"]
     run = next((r for r in report.runs if r.spec.scenario is subj and not r.spec.bias
-                and r.spec.controller == "symbolic" and r.spec.faults), None)  # fmt: skip
+                and r.spec.controller == PROPOSED and r.spec.faults), None)  # fmt: skip
     lm = None if run is None or run.metrics is None else run.metrics.leader_motion
     return {"paper_example": paper_example, "changes": changes,
             "static_hull": None if lm is None else bool(lm.displacement < BAND),

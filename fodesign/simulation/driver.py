@@ -34,6 +34,7 @@ import numpy as np
 import sympy as sp
 from threadpoolctl import ThreadpoolController
 
+from fodesign.controller_names import PROPOSED
 from fodesign.errors import ScenarioError
 from fodesign.fde import (
     ENGINES,
@@ -76,7 +77,7 @@ _REFERENCE_T_END, _REFERENCE_STEP = 50.0, 1e-3
 def simulate(
     scenario: Scenario,
     *,
-    controller: str | Sequence[Callable] | Any = "symbolic",
+    controller: str | Sequence[Callable] | Any = PROPOSED,
     faults: bool = True,
     t_end: float | None = None,
     step: float | None = None,
@@ -181,7 +182,12 @@ def simulate(
 
     loop = routed_loop(build_loop, what, scenario, faults=faults, method=opt["method"],
                        step=opt["step"], t_end=opt["t_end"])  # fmt: skip
-    options = {"controller": name, **opt, "blowup_bound": sim.blowup_bound, **loop.options}
+    options = {
+        "controller": name,
+        **opt,
+        "blowup_bound": sim.blowup_bound,
+        **loop.record.as_options(),
+    }
     with _blas_controller().limit(limits=1, user_api="blas"):
         t0 = time.perf_counter()
         try:
