@@ -25,6 +25,8 @@ TIMES = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 7.5, 10.0)
 
 def _case(index: int, variant: str | None):
     from fodesign.compare import fair
+    from fodesign.controller_names import PROPOSED
+    from fodesign.progress import PlannedProgress
     from fodesign.scenario.load import scenario_from_data
     from fodesign.sweep.draw import apply, case_at
 
@@ -34,12 +36,12 @@ def _case(index: int, variant: str | None):
     contents = fair.check_tune_files(files, opts, None)
     loaded = {k: {"content": contents[k], "source": "shipped", "file": str(f)}
               for k, f in files.items()}  # fmt: skip
-    bar = fair._Progress(1, lambda s: None)
+    bar = PlannedProgress(1, lambda s: None)
     prep = fair._scenario_tune("repaired", opts, tuning, evaluation, None, loaded, None, bar, {},
                                None, "solver_divergence")  # fmt: skip
     camp = fair.draws_campaign("repaired", controller="symbolic", t_end=opts.horizon,
                                step=opts.step, data=prep["data"])  # fmt: skip
-    gains = prep["results"]["symbolic"].variant
+    gains = prep["results"][PROPOSED].variant
     if variant is not None:
         gains = fair._variants(gains, {})[variant]
     seed = evaluation[index]
