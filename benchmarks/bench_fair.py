@@ -20,7 +20,12 @@ forms
 python_fft
     the path before issue 20: ``history: fft``, ``engine: python``.
 
-The paths must give the same held-out p-values (printed: the largest relative difference).
+The script prints the largest relative difference of the held-out p-values and every
+Holm-adjusted verdict that differs between the paths (on seeds where the closed loop amplifies
+a rounding-level difference, they do: ``benchmarks/solver_divergence.py``). ``--ship`` records
+the verdicts that change between the first two paths in ``fodesign/tuned/solver_sensitivity
+.json``, with the digests of the shipped tune files it ran; the report's "Solver sensitivity"
+note cites it while those files are unchanged.
 """
 
 from __future__ import annotations
@@ -75,19 +80,70 @@ def _p_values(fc) -> dict:
 
 
 def _verdicts(fc) -> dict:
-    """``{(scenario, against, metric): Holm-adjusted verdict}``."""
-    return {(t.scenario, t.against, t.metric): t.verdict for t in _tests(fc)}
+    """``{(scenario, against, metric): (Holm-adjusted verdict, "<scenario>: <arm> vs <other> on
+    <metric>")}``."""
+    return {(t.scenario, t.against, t.metric):
+            (t.verdict, f"{t.scenario}: {t.controller} vs {t.against} on {t.metric}")
+            for t in _tests(fc)}  # fmt: skip
+
+
+#: What each path runs, as the shipped record names it.
+DESCRIBED = {
+    "one_of": "soe history, compiled loop (the campaign default)",
+    "forms": "soe history, mostly the Python loop (the drawn bias forms as structure)",
+    "python_fft": "fft history, Python loop (the path before issue 20)",
+}
+
+
+def _ship(paths: list[str], scenarios: list[str], walls: dict, verdicts: dict,
+          diff: float) -> Path:  # fmt: skip
+    """Write ``fodesign/tuned/solver_sensitivity.json`` (atomically)."""
+    import datetime
+    import sys
+
+    from fodesign.atomic import write_json
+    from fodesign.compare.tune_files import SHIPPED, SOLVER_SENSITIVITY, tune_file_digests
+
+    a, z = paths[:2]
+    changed = [
+        {
+            "what": verdicts[a][k][1],
+            "at_first": verdicts[a][k][0],
+            "at_second": verdicts[z].get(k, ("missing", ""))[0],
+        }
+        for k in verdicts[a]
+        if verdicts[z].get(k, (None,))[0] != verdicts[a][k][0]
+    ]
+    rec = {
+        "paths": [DESCRIBED[a], DESCRIBED[z]], "scenarios": [Path(s).stem for s in scenarios],
+        "compared": len(verdicts[a]), "changed": changed, "p_value_max_relative_difference": diff,
+        "wall_time_s": {DESCRIBED[a]: walls[a], DESCRIBED[z]: walls[z]},
+        "tune_files": tune_file_digests(scenarios),
+        "command": "python benchmarks/bench_fair.py " + " ".join(sys.argv[1:]),
+        "measured": {"date": datetime.date.today().isoformat(),
+                     "machine": f"{os.cpu_count()} cores, 2 LocalCluster workers"},
+    }  # fmt: skip
+    import fodesign
+
+    out = Path(fodesign.__file__).parent / SHIPPED / SOLVER_SENSITIVITY
+    write_json(out, rec)
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenario", action="append", help="fair scenario (repeatable)")
     ap.add_argument("--paths", default=",".join(PATHS), help=f"comma-separated, of {PATHS}")
+    ap.add_argument("--ship", action="store_true",
+                    help="record the verdicts that change between the first two paths in "
+                         "fodesign/tuned/solver_sensitivity.json")  # fmt: skip
     args = ap.parse_args()
     scenarios = args.scenario or ["repaired"]
     paths = [p for p in args.paths.split(",") if p]
     if bad := set(paths) - set(PATHS):
         ap.error(f"--paths: expected names of {PATHS}, got {sorted(bad)}")
+    if args.ship and len(paths) < 2:
+        ap.error(f"--ship: expected at least two --paths, got {paths}")
     walls, pvals, verdicts, it2 = {}, {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for p in paths:
@@ -97,22 +153,26 @@ def main() -> None:
             print(f"{p:>10}: {walls[p]:7.1f} s  (fair comparison of {', '.join(scenarios)} "
                   f"with the shipped tune files)", flush=True)  # fmt: skip
     ref = paths[0]
+    first_diff = 0.0
     for p in paths[1:]:
         diffs = sorted(((abs(pvals[p][k] - v) / max(abs(v), 1e-300), k, v, pvals[p][k])
                         for k, v in pvals[ref].items() if v is not None and pvals[p].get(k)),
                        reverse=True)  # fmt: skip
         diff = diffs[0][0] if diffs else 0.0
+        first_diff = first_diff if p != paths[1] else diff
         print(f"{p} / {ref}: {walls[p] / walls[ref]:.1f}x the wall time; p-values differ by "
               f"at most {diff:.1e} relative")  # fmt: skip
         for d, k, v, w in diffs[:5]:
             if d > 1e-9:
                 print(f"  {' / '.join(map(str, k))}: {ref} p = {v:.3g}, {p} p = {w:.3g}")
-        moved = [k for k, v in verdicts[ref].items() if verdicts[p].get(k) != v]
+        moved = [k for k, v in verdicts[ref].items() if verdicts[p].get(k, (None,))[0] != v[0]]
         print(f"  verdicts (Holm-adjusted): {len(verdicts[ref]) - len(moved)} of "
               f"{len(verdicts[ref])} the same" + "".join(
-                  f"; {' / '.join(map(str, k))}: {verdicts[ref][k]} -> {verdicts[p].get(k)}"
-                  for k in moved))  # fmt: skip
+                  f"; {verdicts[ref][k][1]}: {verdicts[ref][k][0]} -> "
+                  f"{verdicts[p].get(k, ('missing',))[0]}" for k in moved))  # fmt: skip
         print(f"  the IT2 verdict: {ref} {it2[ref]}, {p} {it2[p]}")
+    if args.ship:
+        print(f"recorded: {_ship(paths, scenarios, walls, verdicts, first_diff)}")
 
 
 if __name__ == "__main__":

@@ -172,6 +172,7 @@ def _fair_comparison(args: argparse.Namespace, files: tuple[dict | None, bool],
         QUICK,
         fair_comparison,
         fair_scenarios,
+        shipped_solver_sensitivity,
         shipped_stability,
     )
 
@@ -185,10 +186,12 @@ def _fair_comparison(args: argparse.Namespace, files: tuple[dict | None, bool],
     from fodesign.sweep import close_client, scheduler_client
 
     stability = shipped_stability() if shipped else None
+    solver = shipped_solver_sensitivity() if shipped else None
     client = scheduler_client(args.scheduler, args.worker_timeout)  # None: a LocalCluster
     try:
         return fair_comparison(names, options=QUICK if args.quick else FULL, tuned_files=tuned,
-                               shipped=shipped, stability=stability, command=command,
+                               shipped=shipped, stability=stability,
+                               solver_sensitivity=solver, command=command,
                                workers=args.workers, client=client, say=say)  # fmt: skip
     finally:
         if client is not None:

@@ -28,6 +28,7 @@ comparison" section renders it).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -66,6 +67,7 @@ from fodesign.compare.tune_files import (
     display_path,
     shipped_files,
     shipped_path,
+    shipped_solver_sensitivity,
     shipped_stability,
     tune_file_name,
     tuned_from,
@@ -90,7 +92,8 @@ __all__ = [
     "COMPARED", "FULL", "GATE_ASIDE", "METRICS", "QUICK", "TABLE3_METRICS", "VARIANTS",
     "FairComparison", "FairOptions", "TunedArm", "check_protocol", "check_tune_files",
     "compared", "fair_comparison", "fair_scenarios", "family_of", "it2_verdict", "seed_sets",
-    "shipped_files", "shipped_path", "shipped_stability", "tuned_from", "write_tune_files",
+    "shipped_files", "shipped_path", "shipped_solver_sensitivity", "shipped_stability",
+    "tuned_from", "write_tune_files",
 ]  # fmt: skip
 
 
@@ -252,6 +255,7 @@ def fair_comparison(
     fixed_budgets: dict | None = None,
     optimiser_seed: int | None = None,
     stability: dict | None = None,
+    solver_sensitivity: dict | None = None,
     command: str | None = None,
     client=None,
     workers: int | None = None,
@@ -280,6 +284,9 @@ def fair_comparison(
         Seed of the tuner's Latin hypercube (:data:`fodesign.tune.OPTIMISER_SEED`).
     stability : dict, optional
         What ``benchmarks/fair_stability.py`` found, recorded as ``stability``.
+    solver_sensitivity : dict, optional
+        What ``benchmarks/bench_fair.py --ship`` found (:func:`shipped_solver_sensitivity`),
+        recorded as ``solver_sensitivity``.
     command : str, optional
         The command recorded in the provenance of the tune files made here.
     client, workers, scheduler
@@ -333,8 +340,9 @@ def fair_comparison(
         if owned:
             _close(client)
     source = "shipped" if shipped else ("tuned files" if tuned_files else "tuned")
-    return _assemble(scenarios, parts, options, evaluation, source, stability,
-                     time.perf_counter() - t0)  # fmt: skip
+    fc = _assemble(scenarios, parts, options, evaluation, source, stability,
+                   time.perf_counter() - t0)  # fmt: skip
+    return dataclasses.replace(fc, solver_sensitivity=solver_sensitivity)
 
 
 def _assemble(scenarios: Sequence[str], parts: dict, options: FairOptions,

@@ -225,6 +225,9 @@ class FairComparison:
         ``{scenario: {arm: blow-up rate}}``.
     stability : mapping or None
         What ``benchmarks/fair_stability.py`` found (its own record).
+    solver_sensitivity : mapping or None
+        What ``benchmarks/bench_fair.py --ship`` found: the verdicts that change between two
+        solver paths on these tune files (its own record; None: not measured).
     wall_time_s : float
     """
 
@@ -251,6 +254,7 @@ class FairComparison:
     blowups: Mapping[str, Mapping[str, float]]
     stability: Mapping[str, Any] | None
     wall_time_s: float
+    solver_sensitivity: Mapping[str, Any] | None = None
 
     @property
     def budget(self) -> int:
@@ -275,7 +279,7 @@ class FairComparison:
             "it2_verdict": {sc: v.to_json() for sc, v in self.it2_verdict.items()},
             "leader_speed": {sc: v.to_json() for sc, v in self.leader_speed.items()},
             "samples": self.samples, "blowups": self.blowups, "stability": self.stability,
-            "wall_time_s": self.wall_time_s,
+            "wall_time_s": self.wall_time_s, "solver_sensitivity": self.solver_sensitivity,
         })  # fmt: skip
 
     @classmethod
@@ -298,5 +302,5 @@ class FairComparison:
             it2_verdict={sc: It2Verdict(**v) for sc, v in doc["it2_verdict"].items()},
             leader_speed={sc: LeaderSpeed.from_json(v) for sc, v in doc["leader_speed"].items()},
             samples=doc["samples"], blowups=doc["blowups"], stability=doc["stability"],
-            wall_time_s=doc["wall_time_s"],
+            wall_time_s=doc["wall_time_s"], solver_sensitivity=doc.get("solver_sensitivity"),
         )  # fmt: skip

@@ -9,11 +9,13 @@ from pathlib import Path
 from fodesign.atomic import write_json
 from fodesign.compare.protocol import FairOptions, compared, seed_sets
 from fodesign.compare.result import FairComparison, TunedArm
+from fodesign.errors import FodesignError
 from fodesign.tune import TuneResult, formulation_sha256, json_ready
 
 __all__ = [
-    "GATE_ASIDE", "REGENERATE", "SHIPPED", "check_tune_files", "display_path", "shipped_files",
-    "shipped_path", "shipped_stability", "tune_file_name", "tuned_from", "tuned_record",
+    "GATE_ASIDE", "REGENERATE", "SHIPPED", "SOLVER_SENSITIVITY", "check_tune_files",
+    "display_path", "shipped_files", "shipped_path", "shipped_solver_sensitivity",
+    "shipped_stability", "tune_file_digests", "tune_file_name", "tuned_from", "tuned_record",
     "write_tune_files",
 ]  # fmt: skip
 
@@ -85,6 +87,41 @@ def shipped_stability() -> dict | None:
 
     f = resources.files("fodesign").joinpath(SHIPPED, "stability.json")
     return json.loads(f.read_text(encoding="utf-8")) if f.is_file() else None
+
+
+#: The shipped record of ``benchmarks/bench_fair.py --ship`` (``tuned/<this>``).
+SOLVER_SENSITIVITY = "solver_sensitivity.json"
+
+
+def tune_file_digests(scenarios: Sequence[str]) -> dict[str, str]:
+    """``{"<scenario>/<controller>": SHA-256 of its shipped tune file}``: what a record
+    measured on the shipped files names, so a record made on other files is not cited."""
+    import hashlib
+
+    return {f"{Path(sc).stem}/{ctrl}": hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            for (sc, ctrl), path in sorted(shipped_files(scenarios).items())}  # fmt: skip
+
+
+def shipped_solver_sensitivity(path: str | Path | None = None) -> dict | None:
+    """The shipped record of ``benchmarks/bench_fair.py --ship`` (``tuned/solver_sensitivity
+    .json``, or ``path``: the verdicts that change between two solver paths), or None when
+    there is none or it was measured on other tune files than the shipped ones (its
+    ``tune_files`` digests)."""
+    import json
+    from importlib import resources
+
+    f = (resources.files("fodesign").joinpath(SHIPPED, SOLVER_SENSITIVITY) if path is None
+         else Path(path))  # fmt: skip
+    if not f.is_file():
+        return None
+    rec = json.loads(f.read_text(encoding="utf-8"))
+    digests = rec.get("tune_files") or {}
+    scenarios = sorted({k.split("/")[0] for k in digests})
+    try:
+        current = tune_file_digests(scenarios)
+    except FodesignError:  # a shipped file it names is gone
+        return None
+    return rec if digests and current == digests else None
 
 
 def display_path(path: str | Path) -> str:

@@ -1,6 +1,7 @@
 """The typed fair comparison (issue 22): :class:`FairComparison.to_json` is, byte for byte, the
 ``fair_comparison`` record the dict-returning code made (``data/fair_golden.json``, from
-``make_fair_golden.py``), it reads back, and its readers see typed values."""
+``make_fair_golden.py``; its ``expected`` since gained the ``solver_sensitivity`` key, null
+there), it reads back, and its readers see typed values."""
 
 from __future__ import annotations
 
@@ -82,3 +83,53 @@ def test_a_provisional_file_is_not_converged(fc):
     res = dataclasses.replace(arm.result, converged=True, provenance=prov)
     assert TunedArm(res, "shipped", arm.file).converged is False
     assert TunedArm(dataclasses.replace(res, provenance=None), "tuned", arm.file).converged
+
+
+def _solver_record(tmp_path, **changes):
+    from fodesign.compare.tune_files import tune_file_digests
+
+    rec = {
+        "paths": ["soe history, compiled loop", "fft history, Python loop"],
+        "scenarios": ["repaired"],
+        "compared": 42,
+        "changed": [
+            {
+                "what": "repaired: symbolic vs type1 on itae",
+                "at_first": "outperforms",
+                "at_second": "no significant difference",
+            }
+        ],
+        "tune_files": tune_file_digests(["repaired"]),
+        "command": "python zq-bench --ship",
+    }
+    rec.update(changes)
+    path = tmp_path / "solver_sensitivity.json"
+    path.write_text(json.dumps(rec), encoding="utf-8")
+    return rec, path
+
+
+def test_a_solver_sensitivity_record_is_cited_only_for_the_tune_files_it_ran(tmp_path):
+    from fodesign.compare.tune_files import shipped_solver_sensitivity
+
+    rec, path = _solver_record(tmp_path)
+    assert shipped_solver_sensitivity(path) == rec
+    stale = dict(rec["tune_files"], **{"repaired/pid": "0" * 64})
+    assert shipped_solver_sensitivity(_solver_record(tmp_path, tune_files=stale)[1]) is None
+    assert shipped_solver_sensitivity(_solver_record(tmp_path, tune_files={})[1]) is None
+    assert shipped_solver_sensitivity(tmp_path / "none.json") is None
+    shipped = shipped_solver_sensitivity()  # the shipped record, if any, matches the files
+    assert shipped is None or set(shipped["tune_files"]) >= {"repaired/symbolic"}
+
+
+def test_the_report_states_the_solver_sensitivity_or_that_it_was_not_measured(fc, tmp_path):
+    from fodesign.report.sections.fair import _solver
+
+    assert "not measured for these tune files" in repr(_solver(fc))
+    rec, _ = _solver_record(tmp_path)
+    moved = repr(_solver(dataclasses.replace(fc, solver_sensitivity=rec)))
+    assert "1 of 42 Holm-adjusted verdicts change" in moved
+    assert "repaired: symbolic vs type1 on itae: outperforms → no significant difference" in moved
+    calm = repr(_solver(dataclasses.replace(fc, solver_sensitivity=dict(rec, changed=[]))))
+    assert "no verdict changes" in calm and "depends on the solver" not in calm
+    doc = dataclasses.replace(fc, solver_sensitivity=rec).to_json()
+    assert FairComparison.from_json(doc).solver_sensitivity == rec

@@ -253,6 +253,28 @@ def _stability(fc: FairComparison) -> list:
                       note=True)]  # fmt: skip
 
 
+def _solver(fc: FairComparison) -> list:
+    """The verdicts that move between two solver paths (the shipped record of
+    ``benchmarks/bench_fair.py --ship``, measured on these tune files)."""
+    rec = fc.solver_sensitivity
+    if not rec:
+        return [Paragraph(rich(b("Solver sensitivity: "), "not measured for these tune files "
+                               "(python benchmarks/bench_fair.py --ship measures it)."),
+                          note=True)]  # fmt: skip
+    changed = list(rec["changed"])
+    paths = " against ".join(rec["paths"])
+    what = ("no verdict changes" if not changed else f"{len(changed)} of {rec['compared']} "
+            "Holm-adjusted verdicts change: " + "; ".join(
+                f"{c['what']}: {c['at_first']} → {c['at_second']}" for c in changed))  # fmt: skip
+    return [Paragraph(rich(b("Solver sensitivity"), f" ({paths}, on "
+                           f"{', '.join(rec['scenarios'])}): ", what,
+                           f" (measured by {rec['command']})", "." if not changed else
+                           ": a verdict listed here depends on the solver, not only on the "
+                           "problem (python benchmarks/solver_divergence.py shows two paths "
+                           "drifting apart on one seed)."),
+                      note=True)]  # fmt: skip
+
+
 def _arm(t: ComparisonTest | None) -> tuple:
     """A test's verdict naming its first arm (``full: outperforms``): the orientation is data."""
     if t is None:
@@ -326,4 +348,4 @@ def fair(report) -> Section | None:
                   *_claims(report, sc), *_ablations(fc, sc), *_it2(fc, sc), *figs]  # fmt: skip
         subs.append(Subsection((sc,), tuple(blocks)))
     return Section("fair", "Fair comparison: tuned baselines, held-out seeds, ablations",
-                   (*_method(fc), *_stability(fc), *subs))  # fmt: skip
+                   (*_method(fc), *_stability(fc), *_solver(fc), *subs))  # fmt: skip
