@@ -13,7 +13,8 @@ from fodesign.errors import FodesignError
 from fodesign.tune import TuneResult, formulation_sha256, json_ready
 
 __all__ = [
-    "GATE_ASIDE", "REGENERATE", "SHIPPED", "SOLVER_SENSITIVITY", "check_tune_files",
+    "GATE_ASIDE", "RECORDS", "REGENERATE", "SHIPPED", "SOLVER_SENSITIVITY", "STABILITY",
+    "check_tune_files",
     "display_path", "shipped_files", "shipped_path", "shipped_solver_sensitivity",
     "shipped_stability", "tune_file_digests", "tune_file_name", "tuned_from", "tuned_record",
     "write_tune_files",
@@ -80,17 +81,23 @@ def shipped_files(scenarios: Sequence[str]) -> dict:
 GATE_ASIDE = "tests only, convergence gate aside"
 
 
+#: The shipped record of ``benchmarks/fair_stability.py`` (``tuned/<this>``).
+STABILITY = "stability.json"
+
+
 def shipped_stability() -> dict | None:
     """The shipped record of ``benchmarks/fair_stability.py`` (``tuned/stability.json``)."""
     import json
     from importlib import resources
 
-    f = resources.files("fodesign").joinpath(SHIPPED, "stability.json")
+    f = resources.files("fodesign").joinpath(SHIPPED, STABILITY)
     return json.loads(f.read_text(encoding="utf-8")) if f.is_file() else None
 
 
 #: The shipped record of ``benchmarks/bench_fair.py --ship`` (``tuned/<this>``).
 SOLVER_SENSITIVITY = "solver_sensitivity.json"
+#: The files of ``tuned/`` that are measurements about the tune files, not tune files.
+RECORDS = (STABILITY, SOLVER_SENSITIVITY)
 
 
 def tune_file_digests(scenarios: Sequence[str]) -> dict[str, str]:

@@ -9,13 +9,14 @@ from importlib import resources
 
 import pytest
 
+from fodesign.compare.tune_files import RECORDS
 from fodesign.tune import TuneResult, json_ready
 
 
 def _shipped() -> list:
     folder = resources.files("fodesign").joinpath("tuned")
     return sorted(p for p in folder.iterdir() if p.name.endswith(".json")
-                  and p.name != "stability.json")  # fmt: skip
+                  and p.name not in RECORDS)  # fmt: skip
 
 
 @pytest.mark.parametrize("path", _shipped(), ids=lambda p: p.name)
